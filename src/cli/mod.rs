@@ -1,0 +1,66 @@
+//! The `tenon` command line: argument parsing, dispatch, exit codes. One subcommand per file;
+//! no algorithm code lives here.
+
+mod check;
+mod progress;
+mod report;
+mod run;
+mod tree;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+/// The embedded default scenario (used when `tenon run` is given no file).
+pub const DEFAULT_SCENARIO: &str = include_str!("../../scenarios/tiger.toml");
+pub const DEFAULT_SCENARIO_LABEL: &str = "scenarios/tiger.toml (embedded)";
+
+const EXIT_CODES: &str = "Exit codes:
+  0  success
+  1  error (file system, log writer)
+  2  usage or invalid input (a scenario or run file with a problem; the message names the file, line/offset and field)
+  3  divergence (a replay or golden comparison found a difference)";
+
+#[derive(Parser)]
+#[command(name = "tenon", version, about = "Bit-reproducible Bayesian RL: robust Q-learning, history MCTS with a Bayesian leaf, evaluation, MCAP logs", after_help = EXIT_CODES)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Learn, build J tables, search the trees, evaluate, and write the run directory.
+    Run(run::RunArgs),
+    /// Validate a scenario; print the resolved scenario and its digest.
+    Check(check::CheckArgs),
+    /// Show a logged search tree: N, Q per action, posterior over θ cells, the leaf's choice.
+    Tree(tree::TreeArgs),
+    /// Table 1 from a run file (rewrites table1.md beside it).
+    Report(report::ReportArgs),
+}
+
+/// Parses the command line, runs the command, and maps errors to the exit-code table.
+pub fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Run(args) => run::run(args),
+        Command::Check(args) => check::check(args),
+        Command::Tree(args) => tree::tree(args),
+        Command::Report(args) => report::report(args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(e.exit_code())
+        }
+    }
+}
+
+/// Loads the named scenario file, or the embedded default.
+fn load(path: Option<&std::path::Path>, profile: Option<&str>) -> crate::Result<crate::Scenario> {
+    match path {
+        Some(p) => crate::load_scenario(p, profile),
+        None => crate::load_scenario_str(DEFAULT_SCENARIO, DEFAULT_SCENARIO_LABEL, profile),
+    }
+}

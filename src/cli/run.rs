@@ -1,0 +1,77 @@
+//! `tenon run`: the whole experiment, into a run directory.
+
+use super::progress::Bars;
+use crate::error::{Error, Result};
+use crate::log::{McapRecorder, NullRecorder, RunMetadata};
+use crate::record::{Level, Recorder};
+use crate::report::{table1, timings_md, write_run_dir};
+use clap::Args;
+use std::path::PathBuf;
+
+#[derive(Args)]
+pub struct RunArgs {
+    /// Scenario file; default: the embedded scenario.
+    scenario: Option<PathBuf>,
+    /// Budget profile (ci, quick, paper); default: `quick` if the file has it.
+    #[arg(long)]
+    profile: Option<String>,
+    /// Run directory; default: runs/<scenario>-<profile>-<seed>.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Worker threads (results are identical for any value); default: all cores.
+    #[arg(long)]
+    threads: Option<usize>,
+    /// How much goes into run.mcap: full, episodes, summary, or off (no file).
+    #[arg(long, default_value = "episodes")]
+    log: String,
+}
+
+pub fn run(args: RunArgs) -> Result<()> {
+    let probe = super::load(args.scenario.as_deref(), None)?;
+    let profile = args.profile.clone().or_else(|| probe.profiles.contains_key("quick").then(|| "quick".to_string()));
+    let scenario = super::load(args.scenario.as_deref(), profile.as_deref())?;
+    let profile_name = profile.unwrap_or_else(|| "base".into());
+    let level = match args.log.as_str() {
+        "off" => None,
+        "full" => Some(Level::Full),
+        "episodes" => Some(Level::Episodes),
+        "summary" => Some(Level::Summary),
+        other => return Err(Error::Usage(format!("--log: expected full, episodes, summary or off, found `{other}`"))),
+    };
+    let dir = args.out.unwrap_or_else(|| PathBuf::from(format!("runs/{}-{}-{}", scenario.name, profile_name, scenario.seed)));
+    std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
+    let threads = args.threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    if threads == 0 {
+        return Err(Error::Usage("--threads: expected a positive number, found 0".into()));
+    }
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().map_err(|e| Error::Usage(e.to_string()))?;
+    let mcap_path = dir.join("run.mcap");
+    let mut mcap = match level {
+        Some(level) => {
+            let meta = RunMetadata { scenario_toml: scenario.to_toml(), scenario_digest: scenario.digest(), seed: scenario.seed, profile: profile_name.clone(), level };
+            Some(McapRecorder::create(&mcap_path, &meta)?)
+        }
+        None => {
+            let _ = std::fs::remove_file(&mcap_path);
+            None
+        }
+    };
+    let bars = Bars::new();
+    let out = pool.install(|| {
+        let rec: &mut dyn Recorder = match &mut mcap {
+            Some(m) => m,
+            None => &mut NullRecorder,
+        };
+        crate::run_scenario(&scenario, level, rec, &bars)
+    });
+    if let Some(m) = mcap {
+        m.finish()?;
+    }
+    write_run_dir(&dir, &out, scenario.evaluation.step_cap, threads)?;
+    let rows: Vec<_> = out.evals.iter().map(|e| (e.row.clone(), e.tally.clone())).collect();
+    println!("{} ({} profile, seed {}) -> {}\n", scenario.name, profile_name, scenario.seed, dir.display());
+    println!("{}", table1(&rows, scenario.evaluation.step_cap));
+    println!("{}", timings_md(&out.timings, threads));
+    println!("run digest {}", out.digests["run"]);
+    Ok(())
+}

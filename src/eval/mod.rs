@@ -1,0 +1,7 @@
+//! Evaluation: episodes of any controller under one simulation standard, and their tallies.
+
+mod episode;
+mod tally;
+
+pub use episode::{EpisodeResult, EvalOutput, evaluate};
+pub use tally::{BinTally, Tally, wilson};

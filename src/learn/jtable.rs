@@ -1,0 +1,104 @@
+//! J tables: J[π][i][s], the expected cost-to-go of stationary policy π from discrete state s
+//! when θ lies in cell i.
+//!
+//! Method: every-visit Monte Carlo per θ cell. For each cell, `episodes_per_cell` episodes draw θ
+//! from the prior restricted to the cell and a start from the model's `initial` distribution,
+//! run π to the step cap, and every visit of s adds the cost that followed it. A state never
+//! visited under (π, i) gets the fallback (step cap × step cost: the cost of an episode that
+//! never ends), which is pessimistic on purpose so the leaf never prefers an unknown value.
+//! The visit count behind every entry is kept and logged.
+
+use super::policy::Policy;
+use crate::grid::{self, ThetaGrid};
+use crate::model::{Model, Outcome};
+use crate::rng::Stream;
+use crate::scenario::{JTableSpec, Prior};
+use serde::{Deserialize, Serialize};
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct JTable {
+    pub policy: String,
+    pub cells: u32,
+    pub states: u32,
+    /// Row-major [cell][state].
+    pub value: Vec<f64>,
+    pub visits: Vec<u32>,
+    pub fallback: f64,
+    pub transitions: u64,
+}
+
+impl JTable {
+    pub fn get(&self, cell: usize, s: u32) -> f64 {
+        self.value[cell * self.states as usize + s as usize]
+    }
+}
+
+/// One cell's row of J for `policy`: (values, visits, transitions). Pure in its inputs; the
+/// stream of episode k is (seed, "jtable", policy, cell·2³² + k).
+pub fn estimate_cell<M: Model>(
+    model: &M,
+    policy: &Policy,
+    prior: &Prior,
+    theta_grid: &ThetaGrid,
+    cell: usize,
+    spec: &JTableSpec,
+    fallback: f64,
+    seed: u64,
+) -> (Vec<f64>, Vec<u32>, u64) {
+    let states = model.num_states() as usize;
+    let mut sum = vec![0.0f64; states];
+    let mut visits = vec![0u32; states];
+    let mut transitions = 0u64;
+    if theta_grid.mass[cell] > 0.0 {
+        let mut visited: Vec<(u32, f64)> = Vec::with_capacity(spec.step_cap as usize);
+        for k in 0..spec.episodes_per_cell {
+            let mut rng = Stream::derive(seed, "jtable", &policy.name, ((cell as u64) << 32) | u64::from(k));
+            let theta = grid::sample_in_cell(prior, theta_grid, cell, &mut rng);
+            let mut x = model.initial(spec.initial, theta, &mut rng);
+            visited.clear();
+            for _ in 0..spec.step_cap {
+                let s = model.discretize(&x);
+                let tr = model.step(theta, &x, policy.act(s), &mut rng);
+                visited.push((s, tr.cost));
+                transitions += 1;
+                if tr.outcome != Outcome::Running {
+                    break;
+                }
+                x = tr.next;
+            }
+            let mut to_go = 0.0;
+            for (s, cost) in visited.iter().rev() {
+                to_go += cost;
+                sum[*s as usize] += to_go;
+                visits[*s as usize] += 1;
+            }
+        }
+    }
+    let value = sum.iter().zip(&visits).map(|(s, n)| if *n > 0 { s / f64::from(*n) } else { fallback }).collect();
+    (value, visits, transitions)
+}
+
+/// J for `policy` on every cell, cells in parallel, merged in cell order.
+pub fn estimate_jtable<M: Model>(model: &M, policy: &Policy, prior: &Prior, theta_grid: &ThetaGrid, spec: &JTableSpec, step_cost: f64, seed: u64) -> JTable {
+    use rayon::prelude::*;
+    let fallback = f64::from(spec.step_cap) * step_cost;
+    let rows: Vec<_> = (0..theta_grid.cells())
+        .into_par_iter()
+        .map(|cell| estimate_cell(model, policy, prior, theta_grid, cell, spec, fallback, seed))
+        .collect();
+    let mut table = JTable {
+        policy: policy.name.clone(),
+        cells: theta_grid.cells() as u32,
+        states: model.num_states(),
+        value: Vec::new(),
+        visits: Vec::new(),
+        fallback,
+        transitions: 0,
+    };
+    for (value, visits, transitions) in rows {
+        table.value.extend(value);
+        table.visits.extend(visits);
+        table.transitions += transitions;
+    }
+    table
+}

@@ -1,0 +1,86 @@
+//! Stationary policies: one action per discrete state.
+
+use super::robust_q::QTable;
+use crate::model::Model;
+use crate::scenario::FixedPolicySpec;
+use serde::{Deserialize, Serialize};
+
+/// Where a policy came from (shown in reports).
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PolicySource {
+    RobustQ,
+    Fixed,
+    Mirror { of: String },
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Policy {
+    pub name: String,
+    pub source: PolicySource,
+    /// Action per non-terminal discrete state.
+    pub actions: Vec<u32>,
+}
+
+impl Policy {
+    pub fn act(&self, s: u32) -> u32 {
+        self.actions[s as usize]
+    }
+}
+
+/// argmin_u Q(s, u) for every state; ties go to the lowest action index.
+pub fn greedy_actions(q: &QTable) -> Vec<u32> {
+    (0..q.states).map(|s| q.best_action(s)).collect()
+}
+
+/// A hand-written policy; the scenario check made sure every name is an action.
+pub fn fixed_policy<M: Model>(model: &M, name: &str, spec: &FixedPolicySpec) -> Policy {
+    let actions = spec
+        .actions
+        .iter()
+        .map(|a| model.actions().iter().position(|n| n == a).expect("checked against the model") as u32)
+        .collect();
+    Policy {
+        name: name.to_string(),
+        source: PolicySource::Fixed,
+        actions,
+    }
+}
+
+/// The mirror image: in mirrored state s it does the mirror of what `of` does in mirror(s).
+pub fn mirror_policy<M: Model>(model: &M, name: &str, of: &Policy) -> Policy {
+    let actions = (0..model.num_states())
+        .map(|s| {
+            let ms = model.mirror_state(s).expect("checked: model has a mirror map");
+            model.mirror_action(of.act(ms)).expect("checked: model has a mirror map")
+        })
+        .collect();
+    Policy {
+        name: name.to_string(),
+        source: PolicySource::Mirror { of: of.name.clone() },
+        actions,
+    }
+}
+
+/// Anything that picks actions in an episode: stationary policies, deployed trees, replanners.
+/// Evaluation drives every row through this one interface.
+pub trait Controller {
+    /// Called before the first step of each episode.
+    fn begin(&mut self);
+    /// The action in discrete state `s`.
+    fn act(&mut self, s: u32) -> u32;
+    /// What the last action led to (a discrete outcome, GOAL or OUTSIDE included).
+    fn observe(&mut self, action: u32, outcome: u32);
+    /// The policy this controller switched to, and at which step (for the log).
+    fn switched(&self) -> Option<(String, u32)> {
+        None
+    }
+}
+
+impl Controller for &Policy {
+    fn begin(&mut self) {}
+    fn act(&mut self, s: u32) -> u32 {
+        Policy::act(self, s)
+    }
+    fn observe(&mut self, _action: u32, _outcome: u32) {}
+}

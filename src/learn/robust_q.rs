@@ -1,0 +1,115 @@
+//! Robust Q-learning (the paper's §3.1): tabular, undiscounted Q-learning where every episode
+//! draws θ from the learner's belief and an initial state from the model, so the greedy policy
+//! minimises the expected cost over that belief.
+
+use super::policy::{Policy, PolicySource, greedy_actions};
+use crate::grid;
+use crate::model::{Model, Outcome, observe};
+use crate::record::{EpisodeRecord, Level, Record, Recorder, TransitionRecord};
+use crate::rng::Stream;
+use crate::scenario::{LearnerSpec, Linear};
+use serde::{Deserialize, Serialize};
+
+/// Q(s, u) and the number of updates behind each entry.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct QTable {
+    pub states: u32,
+    pub actions: u32,
+    pub q: Vec<f64>,
+    pub updates: Vec<u32>,
+}
+
+impl QTable {
+    /// All zeros: optimistic for positive costs, so unexplored actions get tried.
+    pub fn new(states: u32, actions: u32) -> QTable {
+        let n = (states * actions) as usize;
+        QTable { states, actions, q: vec![0.0; n], updates: vec![0; n] }
+    }
+
+    fn at(&self, s: u32, u: u32) -> usize {
+        (s * self.actions + u) as usize
+    }
+
+    pub fn value(&self, s: u32, u: u32) -> f64 {
+        self.q[self.at(s, u)]
+    }
+
+    /// argmin_u Q(s, u), lowest index on ties.
+    pub fn best_action(&self, s: u32) -> u32 {
+        let row = &self.q[self.at(s, 0)..self.at(s, 0) + self.actions as usize];
+        let mut best = 0;
+        for (u, v) in row.iter().enumerate() {
+            if *v < row[best] {
+                best = u;
+            }
+        }
+        best as u32
+    }
+
+    pub fn min_value(&self, s: u32) -> f64 {
+        self.value(s, self.best_action(s))
+    }
+}
+
+/// What a learner produces.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LearnOutput {
+    pub q: QTable,
+    pub policy: Policy,
+    /// Transitions simulated (for timings).
+    pub transitions: u64,
+}
+
+fn lerp(schedule: &Linear, episode: u32, episodes: u32) -> f64 {
+    let f = if episodes > 1 { f64::from(episode) / f64::from(episodes - 1) } else { 0.0 };
+    schedule.start + (schedule.end - schedule.start) * f
+}
+
+/// Runs robust Q-learning for the learner `name`. Episode `k` uses its own stream
+/// (seed, "learn", name, k); the episodes themselves run in order because each reads the Q
+/// table the previous one left.
+pub fn learn<M: Model>(model: &M, name: &str, spec: &LearnerSpec, seed: u64, rec: &mut impl Recorder) -> LearnOutput {
+    let actions = model.actions().len() as u32;
+    let mut q = QTable::new(model.num_states(), actions);
+    let mut transitions = 0u64;
+    let episode_topic = format!("/learn/{name}/episode");
+    let transition_topic = format!("/learn/{name}/transition");
+    for episode in 0..spec.episodes {
+        let mut rng = Stream::derive(seed, "learn", name, u64::from(episode));
+        let theta = grid::sample(&spec.belief, &mut rng);
+        let mut x = model.initial(spec.initial, theta, &mut rng);
+        let epsilon = lerp(&spec.epsilon, episode, spec.episodes);
+        let alpha = lerp(&spec.alpha, episode, spec.episodes);
+        let (mut cost, mut steps, mut outcome) = (0.0, 0, Outcome::Running);
+        for t in 0..spec.step_cap {
+            let s = model.discretize(&x);
+            let u = if rng.bernoulli(epsilon) { rng.below(actions) } else { q.best_action(s) };
+            let tr = model.step(theta, &x, u, &mut rng);
+            let next = observe(model, &tr);
+            let target = tr.cost + if tr.outcome == Outcome::Running { q.min_value(next) } else { 0.0 };
+            let i = q.at(s, u);
+            q.q[i] += alpha * (target - q.q[i]);
+            q.updates[i] += 1;
+            transitions += 1;
+            cost += tr.cost;
+            steps = t + 1;
+            outcome = tr.outcome;
+            if rec.wants(Level::Full) {
+                let state = serde_json::to_value(&tr.next).unwrap_or_default();
+                rec.push(&transition_topic, Record::Transition(TransitionRecord { episode, t, theta, s, action: u, next, cost: tr.cost, state }));
+            }
+            if tr.outcome != Outcome::Running {
+                break;
+            }
+            x = tr.next;
+        }
+        if rec.wants(Level::Episodes) {
+            rec.push(
+                &episode_topic,
+                Record::Episode(EpisodeRecord { episode, theta, steps, cost, outcome: outcome.name().to_string(), switched_to: None, switch_step: None }),
+            );
+        }
+    }
+    let policy = Policy { name: name.to_string(), source: PolicySource::RobustQ, actions: greedy_actions(&q) };
+    LearnOutput { q, policy, transitions }
+}

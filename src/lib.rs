@@ -1,0 +1,52 @@
+//! # tenon
+//!
+//! Bit-reproducible model-based Bayesian reinforcement learning: robust Q-learning over a θ
+//! belief, UCT over discrete histories with a Bayesian leaf that picks the best of several
+//! robust policies (Hishinuma & Senda 2018), evaluation, and an MCAP log of all of it.
+//!
+//! Data flows one way, and the modules are declared in that order:
+//! scenario → rng → model → grid → learn → plan → eval → pipeline → log → report → cli.
+//!
+//! ```no_run
+//! let scenario = tenon::load_scenario(std::path::Path::new("scenarios/tiger.toml"), Some("ci")).unwrap();
+//! let output = tenon::run_scenario(&scenario, None, &mut tenon::log::NullRecorder, &tenon::pipeline::Quiet);
+//! println!("{}", output.digests["run"]);
+//! ```
+
+pub mod error;
+pub mod codec;
+pub mod scenario;
+pub mod rng;
+pub mod record;
+pub mod model;
+pub mod grid;
+pub mod learn;
+pub mod plan;
+pub mod eval;
+pub mod pipeline;
+pub mod log;
+pub mod report;
+pub mod cli;
+
+pub use error::{Error, Result};
+pub use scenario::Scenario;
+
+/// Loads, resolves and validates a scenario file, model checks included.
+pub fn load_scenario(path: &std::path::Path, profile: Option<&str>) -> Result<Scenario> {
+    scenario::load_file(path, profile, &model::check)
+}
+
+/// Loads scenario text (e.g. an embedded default or a logged scenario).
+pub fn load_scenario_str(text: &str, label: &str, profile: Option<&str>) -> Result<Scenario> {
+    scenario::load_str(text, label, profile, &model::check)
+}
+
+/// Runs every stage of a scenario with its model.
+pub fn run_scenario(
+    scenario: &Scenario,
+    level: Option<record::Level>,
+    rec: &mut dyn record::Recorder,
+    progress: &dyn pipeline::Progress,
+) -> pipeline::RunOutput {
+    model::with_model(scenario, pipeline::RunJob { scenario, level, rec, progress })
+}

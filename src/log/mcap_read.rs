@@ -1,0 +1,143 @@
+//! Reading a run file back: the `tenon.run` metadata and every message, grouped by topic.
+
+use crate::error::{Error, Result};
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// A run file in memory: metadata fields and decoded JSON messages per topic, in file order.
+#[derive(Debug, Default)]
+pub struct RunLog {
+    pub metadata: BTreeMap<String, String>,
+    pub topics: BTreeMap<String, Vec<serde_json::Value>>,
+}
+
+impl RunLog {
+    pub fn messages(&self, topic: &str) -> &[serde_json::Value] {
+        self.topics.get(topic).map_or(&[], Vec::as_slice)
+    }
+}
+
+fn bad(file: &Path, offset: u64, expected: &str, found: impl std::fmt::Display) -> Error {
+    Error::RunFile { file: file.display().to_string(), offset, expected: expected.to_string(), found: found.to_string() }
+}
+
+/// Reads a whole run file.
+pub fn read_run(path: &Path) -> Result<RunLog> {
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    const MAGIC: &[u8] = b"\x89MCAP0\r\n";
+    if !bytes.starts_with(MAGIC) {
+        return Err(bad(path, 0, "the MCAP magic bytes", "other bytes (not an MCAP file)"));
+    }
+    let mut log = RunLog::default();
+    for record in mcap::read::LinearReader::new(&bytes).map_err(|e| bad(path, 0, "an MCAP file", e))? {
+        match record.map_err(|e| bad(path, 0, "a readable MCAP record", e))? {
+            mcap::records::Record::Metadata(m) if m.name == "tenon.run" => log.metadata = m.metadata,
+            _ => {}
+        }
+    }
+    if log.metadata.is_empty() {
+        return Err(bad(path, 0, "a `tenon.run` metadata record", "an MCAP file without one (not written by tenon)"));
+    }
+    for message in mcap::MessageStream::new(&bytes).map_err(|e| bad(path, 0, "an MCAP file", e))? {
+        let message = message.map_err(|e| bad(path, 0, "a readable MCAP message", e))?;
+        let value: serde_json::Value = serde_json::from_slice(&message.data)
+            .map_err(|e| bad(path, 0, &format!("JSON on channel {}", message.channel.topic), e))?;
+        log.topics.entry(message.channel.topic.clone()).or_default().push(value);
+    }
+    Ok(log)
+}
+
+fn field<T: serde::de::DeserializeOwned>(v: &serde_json::Value, key: &str, topic: &str) -> Result<T> {
+    serde_json::from_value(v.get(key).cloned().unwrap_or_default())
+        .map_err(|e| Error::Usage(format!("record on {topic} has a bad `{key}`: {e}")))
+}
+
+impl RunLog {
+    /// The resolved scenario the run was made from.
+    pub fn scenario(&self) -> Result<crate::Scenario> {
+        let text = self.metadata.get("scenario_toml").ok_or_else(|| Error::Usage("the run has no scenario_toml metadata".into()))?;
+        crate::load_scenario_str(text, "run metadata scenario_toml", None)
+    }
+
+    /// Tree `name` rebuilt from its `/plan/<name>/node` records (logged at every level).
+    pub fn tree(&self, scenario: &crate::Scenario, states: u32) -> impl Fn(&str) -> Result<crate::plan::Tree> + '_ {
+        let scenario = scenario.clone();
+        move |name: &str| {
+            let spec = scenario.trees.get(name).ok_or_else(|| {
+                Error::Usage(format!("no tree `{name}` in this run (it has: {})", scenario.trees.keys().cloned().collect::<Vec<_>>().join(", ")))
+            })?;
+            let topic = format!("/plan/{name}/node");
+            let nodes = self.messages(&topic);
+            if nodes.is_empty() {
+                return Err(Error::Usage(format!("the run has no {topic} records")));
+            }
+            let cells = scenario.theta.grid.edges.len() as u32 - 1;
+            let root_outcome: u32 = field(&nodes[0], "outcome", &topic)?;
+            let edges0: Vec<serde_json::Value> = field(&nodes[0], "edges", &topic)?;
+            let actions = edges0.len() as u32;
+            let mut tree = crate::plan::Tree::new(actions, cells, states, spec.depth, spec.dirichlet_e, spec.condition, root_outcome);
+            for (i, node) in nodes.iter().enumerate() {
+                let id = i as u32;
+                if id > 0 {
+                    let parent: u32 = field(node, "parent", &topic)?;
+                    let action: u32 = field(node, "action", &topic)?;
+                    let outcome: u32 = field(node, "outcome", &topic)?;
+                    let (child, _) = tree.child_or_insert(parent, action, outcome);
+                    if child != id {
+                        return Err(Error::Usage(format!("{topic}: node {id} is out of creation order")));
+                    }
+                }
+                let arrivals: Vec<u32> = field(node, "arrivals", &topic)?;
+                tree.arrivals[i * cells as usize..(i + 1) * cells as usize].copy_from_slice(&arrivals);
+                let edges: Vec<serde_json::Value> = field(node, "edges", &topic)?;
+                for (u, edge) in edges.iter().enumerate() {
+                    let e = tree.edge(id, u as u32);
+                    tree.edge_n[e] = field(edge, "n", &topic)?;
+                    tree.edge_q[e] = field(edge, "q", &topic)?;
+                    let total: Vec<u32> = field(edge, "theta_total", &topic)?;
+                    tree.edge_total[e * cells as usize..(e + 1) * cells as usize].copy_from_slice(&total);
+                }
+            }
+            if spec.condition == crate::scenario::Condition::State {
+                for id in 1..tree.len() {
+                    let parent = tree.parent[id as usize];
+                    let key = (tree.outcome[parent as usize], tree.action[id as usize]);
+                    let arrivals = tree.arrivals[id as usize * cells as usize..(id as usize + 1) * cells as usize].to_vec();
+                    let pooled = tree.pooled.entry(key).or_default();
+                    pooled.total.resize(cells as usize, 0);
+                    let row = pooled.by_outcome.entry(tree.outcome[id as usize]).or_insert_with(|| vec![0; cells as usize]);
+                    for (i, a) in arrivals.iter().enumerate() {
+                        pooled.total[i] += a;
+                        row[i] += a;
+                    }
+                }
+            }
+            Ok(tree)
+        }
+    }
+
+    /// The J table of `policy` from its `/jtable/<policy>` records.
+    pub fn jtable(&self, policy: &str) -> Result<crate::learn::JTable> {
+        let topic = format!("/jtable/{policy}");
+        let rows = self.messages(&topic);
+        if rows.is_empty() {
+            return Err(Error::Usage(format!("the run has no {topic} records")));
+        }
+        let mut table = crate::learn::JTable { policy: policy.to_string(), cells: rows.len() as u32, states: 0, value: Vec::new(), visits: Vec::new(), fallback: f64::NAN, transitions: 0 };
+        for row in rows {
+            let value: Vec<f64> = field(row, "value", &topic)?;
+            let visits: Vec<u32> = field(row, "visits", &topic)?;
+            table.states = value.len() as u32;
+            table.value.extend(value);
+            table.visits.extend(visits);
+        }
+        Ok(table)
+    }
+
+    /// The evaluation tally of `row`.
+    pub fn tally(&self, row: &str) -> Result<crate::eval::Tally> {
+        let topic = format!("/eval/{row}/summary");
+        let v = self.messages(&topic).first().ok_or_else(|| Error::Usage(format!("the run has no {topic} record")))?;
+        serde_json::from_value(v.clone()).map_err(|e| Error::Usage(format!("{topic}: {e}")))
+    }
+}

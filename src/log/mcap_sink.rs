@@ -1,0 +1,158 @@
+//! The MCAP recorder: writes `run.mcap.part`, flushes at every boundary, and renames to
+//! `run.mcap` only after the summary is written, so a file named `run.mcap` is complete.
+
+use super::schemas::schema_for;
+use crate::error::{Error, Result};
+use crate::record::{Level, Record, Recorder};
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+
+/// What the `tenon.run` metadata record holds.
+#[derive(Clone, Debug)]
+pub struct RunMetadata {
+    pub scenario_toml: String,
+    pub scenario_digest: String,
+    pub seed: u64,
+    pub profile: String,
+    pub level: Level,
+}
+
+/// Topic of the closing record with tenon's own per-channel counts.
+pub const SUMMARY_TOPIC: &str = "/run/summary";
+
+pub struct McapRecorder {
+    writer: Option<mcap::Writer<BufWriter<File>>>,
+    part: PathBuf,
+    target: PathBuf,
+    level: Level,
+    channels: BTreeMap<String, u16>,
+    schemas: BTreeMap<&'static str, u16>,
+    counts: BTreeMap<String, u64>,
+    clock: u64,
+    error: Option<String>,
+}
+
+fn log_err(e: impl std::fmt::Display) -> Error {
+    Error::Log(e.to_string())
+}
+
+impl McapRecorder {
+    /// Opens `<target>.part` and writes the header and the metadata record.
+    pub fn create(target: &Path, meta: &RunMetadata) -> Result<McapRecorder> {
+        let part = PathBuf::from(format!("{}.part", target.display()));
+        let file = File::create(&part).map_err(|e| Error::io(&part, e))?;
+        let mut writer = mcap::WriteOptions::new()
+            .library(format!("tenon {}", env!("CARGO_PKG_VERSION")))
+            .profile("tenon")
+            .compression(None)
+            .create(BufWriter::new(file))
+            .map_err(log_err)?;
+        let mut fields = BTreeMap::new();
+        fields.insert("scenario_toml".to_string(), meta.scenario_toml.clone());
+        fields.insert("scenario_digest".to_string(), meta.scenario_digest.clone());
+        fields.insert("seed".to_string(), meta.seed.to_string());
+        fields.insert("profile".to_string(), meta.profile.clone());
+        fields.insert("level".to_string(), format!("{:?}", meta.level).to_lowercase());
+        fields.insert("format_version".to_string(), crate::codec::FORMAT_VERSION.to_string());
+        fields.insert("tenon_version".to_string(), env!("CARGO_PKG_VERSION").to_string());
+        fields.insert("rustc".to_string(), env!("TENON_RUSTC").to_string());
+        fields.insert("git_commit".to_string(), env!("TENON_GIT_COMMIT").to_string());
+        fields.insert("crates".to_string(), env!("TENON_CRATES").to_string());
+        writer.write_metadata(&mcap::records::Metadata { name: "tenon.run".into(), metadata: fields }).map_err(log_err)?;
+        Ok(McapRecorder {
+            writer: Some(writer),
+            part,
+            target: target.to_path_buf(),
+            level: meta.level,
+            channels: BTreeMap::new(),
+            schemas: BTreeMap::new(),
+            counts: BTreeMap::new(),
+            clock: 0,
+            error: None,
+        })
+    }
+
+    fn channel(&mut self, topic: &str) -> mcap::McapResult<u16> {
+        if let Some(id) = self.channels.get(topic) {
+            return Ok(*id);
+        }
+        let writer = self.writer.as_mut().expect("open until finish");
+        let (name, schema) = schema_for(topic);
+        let schema_id = match self.schemas.get(name) {
+            Some(id) => *id,
+            None => {
+                let id = writer.add_schema(name, "jsonschema", schema.as_bytes())?;
+                self.schemas.insert(name, id);
+                id
+            }
+        };
+        let id = writer.add_channel(schema_id, topic, "json", &BTreeMap::new())?;
+        self.channels.insert(topic.to_string(), id);
+        Ok(id)
+    }
+
+    fn write(&mut self, topic: &str, data: &[u8]) -> mcap::McapResult<()> {
+        let channel_id = self.channel(topic)?;
+        let count = self.counts.entry(topic.to_string()).or_insert(0);
+        let header = mcap::records::MessageHeader { channel_id, sequence: *count as u32, log_time: self.clock, publish_time: self.clock };
+        *count += 1;
+        self.clock += 1;
+        self.writer.as_mut().expect("open until finish").write_to_known_channel(&header, data)
+    }
+
+    /// Writes tenon's own per-channel counts, the MCAP summary and footer, then renames
+    /// `.part` to the target. Any earlier write error is reported here.
+    pub fn finish(mut self) -> Result<PathBuf> {
+        if let Some(e) = self.error.take() {
+            return Err(Error::Log(e));
+        }
+        let mut counts = self.counts.clone();
+        counts.insert(SUMMARY_TOPIC.to_string(), 1);
+        let summary = serde_json::to_vec(&serde_json::json!({ "message_counts": counts })).expect("json");
+        self.write(SUMMARY_TOPIC, &summary).map_err(log_err)?;
+        let mut writer = self.writer.take().expect("finish once");
+        writer.finish().map_err(log_err)?;
+        drop(writer);
+        std::fs::rename(&self.part, &self.target).map_err(|e| Error::io(&self.target, e))?;
+        Ok(self.target.clone())
+    }
+}
+
+impl Recorder for McapRecorder {
+    fn level(&self) -> Level {
+        self.level
+    }
+
+    fn push(&mut self, topic: &str, record: Record) {
+        if self.error.is_some() {
+            return;
+        }
+        let data = serde_json::to_vec(&record).expect("records serialise");
+        if let Err(e) = self.write(topic, &data) {
+            self.error = Some(e.to_string());
+        }
+    }
+
+    fn boundary(&mut self) {
+        if self.error.is_none() {
+            if let Err(e) = self.writer.as_mut().expect("open until finish").flush() {
+                self.error = Some(e.to_string());
+            }
+        }
+    }
+}
+
+/// Keeps nothing: a run with logging off.
+pub struct NullRecorder;
+
+impl Recorder for NullRecorder {
+    fn level(&self) -> Level {
+        Level::Summary
+    }
+    fn push(&mut self, _topic: &str, _record: Record) {}
+    fn wants(&self, _level: Level) -> bool {
+        false
+    }
+}

@@ -1,0 +1,182 @@
+//! The `Model` trait: what tenon needs from a domain. A model is a pure function: a
+//! transition depends on (θ, continuous state, action) and on the random stream it is handed,
+//! nothing else. Small exact domains (`tiger`, `chain`) live beside the physics model so the
+//! algorithms can be checked against ground truth.
+
+mod chain;
+mod tiger;
+
+pub use chain::Chain;
+pub use tiger::Tiger;
+
+use crate::rng::Stream;
+use crate::scenario::{Initial, Invalid, ModelSpec, Scenario};
+use serde::{Deserialize, Serialize};
+use std::fmt::Debug;
+
+/// How a transition ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Outcome {
+    /// Still inside S, goal not reached.
+    Running,
+    /// Reached the goal; the episode ends.
+    Goal,
+    /// Left S; the episode ends.
+    Outside,
+}
+
+impl Outcome {
+    /// The name used in logs and tables; an episode that ends `Running` hit the step cap: `over`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Outcome::Running => "over",
+            Outcome::Goal => "goal",
+            Outcome::Outside => "outside",
+        }
+    }
+}
+
+/// One transition's result. The cost is the model's, set from the scenario's `[costs]`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Transition<S> {
+    pub next: S,
+    pub outcome: Outcome,
+    pub cost: f64,
+}
+
+/// A domain with an unknown constant θ, a continuous (or already discrete) state, a finite
+/// action set and a discretised observation.
+pub trait Model: Sync {
+    /// The continuous state; logged and hashed, so it must serialise.
+    type State: Clone + Debug + Serialize + Send + Sync;
+
+    /// Action names, indexed by action id.
+    fn actions(&self) -> &[&'static str];
+
+    /// Number of non-terminal discrete states. Outcome indices `n` and `n + 1` stand for GOAL
+    /// and OUTSIDE (see [`observe`]).
+    fn num_states(&self) -> u32;
+
+    /// A readable name of discrete state `s < num_states()`.
+    fn state_label(&self, s: u32) -> String;
+
+    /// The discrete state of a running continuous state.
+    fn discretize(&self, x: &Self::State) -> u32;
+
+    /// An initial state: `Start` is the fixed s0; `Train` the training distribution, which may
+    /// depend on θ (it must reach every discrete state a policy could meet under θ).
+    fn initial(&self, which: Initial, theta: f64, rng: &mut Stream) -> Self::State;
+
+    /// One transition. Deterministic models ignore `rng`.
+    fn step(&self, theta: f64, x: &Self::State, action: u32, rng: &mut Stream) -> Transition<Self::State>;
+
+    /// The mirror image of an action, if the model declares a mirror map.
+    fn mirror_action(&self, _action: u32) -> Option<u32> {
+        None
+    }
+
+    /// The mirror image of a discrete state, if the model declares a mirror map.
+    fn mirror_state(&self, _s: u32) -> Option<u32> {
+        None
+    }
+}
+
+/// The discrete outcome of a transition: the next discrete state, or GOAL / OUTSIDE.
+pub fn observe<M: Model>(model: &M, t: &Transition<M::State>) -> u32 {
+    match t.outcome {
+        Outcome::Running => model.discretize(&t.next),
+        Outcome::Goal => model.num_states(),
+        Outcome::Outside => model.num_states() + 1,
+    }
+}
+
+/// K: the number of distinct discrete outcomes of a transition.
+pub fn num_outcomes<M: Model>(model: &M) -> u32 {
+    model.num_states() + 2
+}
+
+/// A readable name of any discrete outcome.
+pub fn outcome_label<M: Model>(model: &M, o: u32) -> String {
+    let n = model.num_states();
+    match o {
+        o if o < n => model.state_label(o),
+        o if o == n => "GOAL".into(),
+        _ => "OUTSIDE".into(),
+    }
+}
+
+/// Something to do with whichever model a scenario names (Rust has no generic closures).
+pub trait WithModel {
+    type Output;
+    fn call<M: Model>(self, model: &M) -> Self::Output;
+}
+
+/// Builds the scenario's model and hands it to `job`.
+pub fn with_model<J: WithModel>(scenario: &Scenario, job: J) -> J::Output {
+    match &scenario.model {
+        ModelSpec::Tiger { listen_accuracy } => job.call(&Tiger::new(*listen_accuracy, &scenario.costs)),
+        ModelSpec::Chain {
+            length,
+            crawl_success,
+            probe_cost,
+        } => job.call(&Chain::new(*length, *crawl_success, *probe_cost, &scenario.costs)),
+    }
+}
+
+/// Checks that need the model: parameters, fixed policies' action names and lengths, mirror
+/// support. Passed to [`crate::scenario::load_file`].
+pub fn check(scenario: &Scenario) -> Result<(), Invalid> {
+    match &scenario.model {
+        ModelSpec::Tiger { listen_accuracy } => {
+            if !(0.0..=1.0).contains(listen_accuracy) {
+                return Err(Invalid::at("model.listen_accuracy", "a probability in [0, 1]", listen_accuracy.to_string()));
+            }
+        }
+        ModelSpec::Chain { length, crawl_success, probe_cost } => {
+            if *length == 0 {
+                return Err(Invalid::at("model.length", "a positive number of cells", "0"));
+            }
+            if !(*crawl_success > 0.0 && *crawl_success <= 1.0) {
+                return Err(Invalid::at("model.crawl_success", "a probability in (0, 1]", crawl_success.to_string()));
+            }
+            if !probe_cost.is_finite() {
+                return Err(Invalid::at("model.probe_cost", "a finite cost", probe_cost.to_string()));
+            }
+        }
+    }
+    if scenario.state_grid.is_some() {
+        return Err(Invalid::at("state_grid", "no state grid (this model's states are already discrete)", "a [state_grid] table"));
+    }
+    with_model(scenario, CheckPolicies(scenario))
+}
+
+struct CheckPolicies<'a>(&'a Scenario);
+
+impl WithModel for CheckPolicies<'_> {
+    type Output = Result<(), Invalid>;
+    fn call<M: Model>(self, model: &M) -> Self::Output {
+        let names = model.actions();
+        for (name, fixed) in &self.0.fixed_policies {
+            let path = format!("fixed_policies.{name}.actions");
+            if fixed.actions.len() != model.num_states() as usize {
+                return Err(Invalid::at(
+                    &path,
+                    format!("{} actions, one per discrete state", model.num_states()),
+                    format!("{}", fixed.actions.len()),
+                ));
+            }
+            for (i, a) in fixed.actions.iter().enumerate() {
+                if !names.contains(&a.as_str()) {
+                    return Err(Invalid::at(&format!("{path}.{i}"), format!("an action ({})", names.join(", ")), format!("`{a}`")));
+                }
+            }
+        }
+        if let Some((name, _)) = self.0.mirrors.iter().next() {
+            if model.mirror_action(0).is_none() {
+                return Err(Invalid::at(&format!("mirrors.{name}"), "a model with a mirror map", "a model without one"));
+            }
+        }
+        Ok(())
+    }
+}

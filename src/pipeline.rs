@@ -1,0 +1,271 @@
+//! The stages in data-flow order — learn, policies, J tables, trees, evaluation — each a pure
+//! function of the scenario and the streams it derives, each digested as it finishes. Parallel
+//! work (learners, J-table cells, trees, evaluation episodes) is split by index and merged in
+//! index order, so the result is the same for any thread count. Records go to the recorder
+//! after each stage, in a fixed order; the recorder never feeds back.
+
+use crate::codec;
+use crate::eval::{EvalOutput, evaluate};
+use crate::grid::ThetaGrid;
+use crate::learn::{JTable, LearnOutput, Policy, estimate_jtable, fixed_policy, learn, mirror_policy};
+use crate::model::{Model, WithModel};
+use crate::plan::{Deployed, Replanner, SearchInput, Tree, search};
+use crate::record::{Buffer, Level, Record, Recorder};
+use crate::scenario::{LeafSpec, Scenario};
+use rayon::prelude::*;
+use serde::Serialize;
+use serde_json::json;
+use std::collections::BTreeMap;
+use std::time::Instant;
+
+/// Wall and CPU time of one stage, and the transitions it simulated. Timing observes only.
+#[derive(Clone, Debug, Serialize)]
+pub struct StageTiming {
+    pub stage: String,
+    pub wall_s: f64,
+    pub transitions: u64,
+}
+
+/// Everything a run produced.
+#[derive(Debug)]
+pub struct RunOutput {
+    pub scenario_digest: String,
+    pub learned: BTreeMap<String, LearnOutput>,
+    pub policies: BTreeMap<String, Policy>,
+    pub jtables: BTreeMap<String, JTable>,
+    pub trees: BTreeMap<String, Tree>,
+    pub evals: Vec<EvalOutput>,
+    /// Stage name → blake3 of its canonical output; `run` digests all of them.
+    pub digests: BTreeMap<String, String>,
+    pub timings: Vec<StageTiming>,
+}
+
+/// Progress reports for long stages (the CLI shows bars; tests pass a no-op).
+pub trait Progress: Sync {
+    fn stage(&self, _name: &str, _total: u64) {}
+    fn advance(&self, _n: u64) {}
+    fn finish_stage(&self) {}
+}
+
+/// A progress sink that shows nothing.
+pub struct Quiet;
+impl Progress for Quiet {}
+
+/// Runs every stage of `scenario` on `model`. `level` = `None` logs nothing.
+pub fn run<M: Model>(model: &M, scenario: &Scenario, level: Option<Level>, rec: &mut dyn Recorder, progress: &dyn Progress) -> RunOutput {
+    let seed = scenario.seed;
+    let mut out = RunOutput {
+        scenario_digest: scenario.digest(),
+        learned: BTreeMap::new(),
+        policies: BTreeMap::new(),
+        jtables: BTreeMap::new(),
+        trees: BTreeMap::new(),
+        evals: Vec::new(),
+        digests: BTreeMap::new(),
+        timings: Vec::new(),
+    };
+    out.digests.insert("scenario".into(), out.scenario_digest.clone());
+    let theta_grid = ThetaGrid::new(&scenario.theta.grid.edges, &scenario.theta.prior);
+
+    // Learn: learners in parallel, each sequential in its episodes.
+    let clock = Instant::now();
+    progress.stage("learn", scenario.learners.len() as u64);
+    let learned: Vec<(String, LearnOutput, Buffer)> = scenario
+        .learners
+        .par_iter()
+        .map(|(name, spec)| {
+            let mut buffer = Buffer::new(level);
+            let output = learn(model, name, spec, seed, &mut buffer);
+            progress.advance(1);
+            (name.clone(), output, buffer)
+        })
+        .collect();
+    progress.finish_stage();
+    let mut transitions = 0;
+    for (name, output, buffer) in learned {
+        drain(rec, buffer);
+        transitions += output.transitions;
+        out.digests.insert(format!("learn/{name}"), codec::digest(&(&output.q, &output.policy)));
+        out.policies.insert(name.clone(), output.policy.clone());
+        out.learned.insert(name, output);
+    }
+    timing(&mut out, "learn", clock, transitions);
+
+    // Policies: fixed ones, then mirrors (of learned or fixed policies).
+    for (name, spec) in &scenario.fixed_policies {
+        out.policies.insert(name.clone(), fixed_policy(model, name, spec));
+    }
+    for (name, spec) in &scenario.mirrors {
+        let mirrored = mirror_policy(model, name, &out.policies[&spec.of]);
+        out.policies.insert(name.clone(), mirrored);
+    }
+    for (name, policy) in &out.policies {
+        out.digests.insert(format!("policy/{name}"), codec::digest(policy));
+        rec.push(&format!("/policy/{name}"), Record::Json(json!({ "name": name, "source": policy.source, "actions": policy.actions })));
+    }
+    rec.boundary();
+
+    // J tables for every policy in a policy set, cells in parallel.
+    let clock = Instant::now();
+    let needed: Vec<&String> = {
+        let mut names: Vec<&String> = scenario.policy_sets.values().flatten().collect();
+        names.sort();
+        names.dedup();
+        names
+    };
+    progress.stage("jtables", needed.len() as u64);
+    let mut transitions = 0;
+    for name in needed {
+        let table = estimate_jtable(model, &out.policies[name], &scenario.theta.prior, &theta_grid, &scenario.jtables, scenario.costs.step, seed);
+        transitions += table.transitions;
+        out.digests.insert(format!("jtable/{name}"), codec::digest(&table));
+        for cell in 0..table.cells as usize {
+            let row = cell * table.states as usize..(cell + 1) * table.states as usize;
+            rec.push(
+                &format!("/jtable/{name}"),
+                Record::Json(json!({ "cell": cell, "low": theta_grid.edges[cell], "high": theta_grid.edges[cell + 1], "value": &table.value[row.clone()], "visits": &table.visits[row] })),
+            );
+        }
+        out.jtables.insert(name.clone(), table);
+        progress.advance(1);
+    }
+    progress.finish_stage();
+    rec.boundary();
+    timing(&mut out, "jtables", clock, transitions);
+
+    // Trees: in parallel, each sequential in its simulations.
+    let clock = Instant::now();
+    progress.stage("plan", scenario.trees.len() as u64);
+    let grown: Vec<(String, Tree, u64, Buffer)> = scenario
+        .trees
+        .par_iter()
+        .map(|(name, spec)| {
+            let mut buffer = Buffer::new(level);
+            let set = &scenario.policy_sets[&spec.policy_set];
+            let mut rng = crate::rng::Stream::derive(seed, "plan", &format!("{name}/root"), 0);
+            let input = SearchInput {
+                model,
+                name,
+                spec,
+                prior: &scenario.theta.prior,
+                theta_grid: &theta_grid,
+                jtables: set.iter().map(|p| &out.jtables[p]).collect(),
+                rollout: match &spec.leaf {
+                    LeafSpec::Bayes => None,
+                    LeafSpec::Rollout { policy, step_cap } => Some((&out.policies[policy], *step_cap)),
+                },
+                root: model.initial(scenario.evaluation.start, 0.0, &mut rng),
+                seed,
+            };
+            let (tree, n) = search(&input, &mut buffer);
+            progress.advance(1);
+            (name.clone(), tree, n, buffer)
+        })
+        .collect();
+    progress.finish_stage();
+    let mut transitions = 0;
+    for (name, tree, n, buffer) in grown {
+        drain(rec, buffer);
+        transitions += n;
+        out.digests.insert(format!("tree/{name}"), codec::digest(&tree));
+        log_nodes(rec, &name, &tree);
+        out.trees.insert(name, tree);
+    }
+    rec.boundary();
+    timing(&mut out, "plan", clock, transitions);
+
+    // Evaluation: rows in order, episodes in parallel.
+    let clock = Instant::now();
+    let bins = scenario.evaluation.bins.clone().unwrap_or_else(|| theta_grid.edges.clone());
+    let spec = &scenario.evaluation;
+    let mut transitions = 0;
+    for row in &spec.policies {
+        progress.stage(&format!("eval {row}"), 1);
+        let (output, buffers) = if let Some(policy) = out.policies.get(row) {
+            evaluate(model, row, || policy, spec, &bins, seed, level)
+        } else if let Some(tree) = out.trees.get(row) {
+            let tree_spec = &scenario.trees[row];
+            let set = &scenario.policy_sets[&tree_spec.policy_set];
+            let fallback = match &tree_spec.leaf {
+                LeafSpec::Bayes => None,
+                LeafSpec::Rollout { policy, .. } => Some(&out.policies[policy]),
+            };
+            let make = || {
+                Deployed::new(tree, &theta_grid.mass, set.iter().map(|p| &out.jtables[p]).collect(), set.iter().map(|p| &out.policies[p]).collect(), fallback)
+            };
+            evaluate(model, row, make, spec, &bins, seed, level)
+        } else {
+            let tree_name = &scenario.replanners[row].tree;
+            let tree = &out.trees[tree_name];
+            let set = &scenario.policy_sets[&scenario.trees[tree_name].policy_set];
+            let make = || Replanner::new(tree, &theta_grid.mass, set.iter().map(|p| &out.jtables[p]).collect(), set.iter().map(|p| &out.policies[p]).collect());
+            evaluate(model, row, make, spec, &bins, seed, level)
+        };
+        progress.advance(1);
+        progress.finish_stage();
+        for buffer in buffers {
+            drain(rec, buffer);
+            rec.boundary();
+        }
+        transitions += output.transitions;
+        out.digests.insert(format!("eval/{row}"), codec::digest(&(&output.episodes, &output.tally)));
+        rec.push(&format!("/eval/{row}/summary"), Record::Json(serde_json::to_value(&output.tally).expect("tally serialises")));
+        out.evals.push(output);
+    }
+    timing(&mut out, "eval", clock, transitions);
+
+    let run_digest = codec::digest(&out.digests);
+    out.digests.insert("run".into(), run_digest);
+    for (stage, digest) in &out.digests {
+        rec.push("/digest", Record::Json(json!({ "stage": stage, "blake3": digest })));
+    }
+    rec.boundary();
+    out
+}
+
+fn drain(rec: &mut dyn Recorder, buffer: Buffer) {
+    for (topic, record) in buffer.items {
+        rec.push(&topic, record);
+    }
+}
+
+fn timing(out: &mut RunOutput, stage: &str, clock: Instant, transitions: u64) {
+    out.timings.push(StageTiming { stage: stage.into(), wall_s: clock.elapsed().as_secs_f64(), transitions });
+}
+
+/// One record per node with its final statistics: enough to rebuild the tree offline.
+fn log_nodes(rec: &mut dyn Recorder, name: &str, tree: &Tree) {
+    let topic = format!("/plan/{name}/node");
+    let cells = tree.cells as usize;
+    for node in 0..tree.len() {
+        let n = node as usize;
+        let edges: Vec<_> = (0..tree.actions)
+            .map(|u| {
+                let e = tree.edge(node, u);
+                json!({ "action": u, "n": tree.edge_n[e], "q": tree.edge_q[e], "theta_total": &tree.edge_total[e * cells..(e + 1) * cells] })
+            })
+            .collect();
+        rec.push(
+            &topic,
+            Record::Json(json!({
+                "id": node, "parent": tree.parent[n], "action": tree.action[n], "outcome": tree.outcome[n], "depth": tree.depth[n],
+                "arrivals": &tree.arrivals[n * cells..(n + 1) * cells], "edges": edges,
+            })),
+        );
+    }
+}
+
+/// Runs a whole scenario with whichever model it names.
+pub struct RunJob<'a> {
+    pub scenario: &'a Scenario,
+    pub level: Option<Level>,
+    pub rec: &'a mut dyn Recorder,
+    pub progress: &'a dyn Progress,
+}
+
+impl WithModel for RunJob<'_> {
+    type Output = RunOutput;
+    fn call<M: Model>(self, model: &M) -> RunOutput {
+        run(model, self.scenario, self.level, self.rec, self.progress)
+    }
+}

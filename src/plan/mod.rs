@@ -1,0 +1,13 @@
+//! The search over discrete histories: a struct-of-arrays tree, UCT with costs, the outcome
+//! counts behind the posterior, the Bayesian (and rollout) leaf, and the policies deployed from
+//! a finished tree.
+
+mod deploy;
+mod posterior;
+mod search;
+mod tree;
+
+pub use deploy::{Deployed, Replanner};
+pub use posterior::{LeafChoice, best_policy, posterior};
+pub use search::{SearchInput, search};
+pub use tree::{NO_ACTION, ROOT, Tree};

@@ -1,0 +1,163 @@
+//! The search tree as parallel arrays indexed by `u32` node and edge ids (edge = node·A + u).
+//! Node ids are creation order, so a tree is a pure function of the simulations that built it.
+
+use crate::scenario::Condition;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+/// The root's id.
+pub const ROOT: u32 = 0;
+/// The root's "action from parent".
+pub const NO_ACTION: u32 = u32::MAX;
+
+/// Outcome counts pooled by (discrete state, action), for `condition = "state"`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct PooledEdge {
+    /// Σ_j v[i][c][u][j], per θ cell.
+    pub total: Vec<u32>,
+    /// v[i][c][u][o] per outcome o, per θ cell.
+    pub by_outcome: BTreeMap<u32, Vec<u32>>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Tree {
+    pub actions: u32,
+    pub cells: u32,
+    /// Non-terminal discrete states; outcomes ≥ this are GOAL / OUTSIDE.
+    pub states: u32,
+    pub depth_limit: u32,
+    /// K: distinct discrete outcomes (states + GOAL + OUTSIDE).
+    pub outcomes: u32,
+    pub dirichlet_e: f64,
+    pub condition: Condition,
+    // Per node.
+    pub parent: Vec<u32>,
+    pub action: Vec<u32>,
+    pub outcome: Vec<u32>,
+    pub depth: Vec<u32>,
+    /// v[i][parent][action][outcome]: simulations with θ in cell i that arrived here. [node][cell].
+    pub arrivals: Vec<u32>,
+    // Per edge.
+    pub edge_n: Vec<u32>,
+    pub edge_q: Vec<f64>,
+    /// Σ over outcomes of the edge's arrivals, per cell. [edge][cell].
+    pub edge_total: Vec<u32>,
+    /// Children of each edge, sorted by outcome.
+    pub children: Vec<Vec<(u32, u32)>>,
+    /// Pooled counts, filled only when the tree's condition is `state`.
+    pub pooled: BTreeMap<(u32, u32), PooledEdge>,
+}
+
+impl Tree {
+    /// A tree holding only the root, at discrete state `root_state`.
+    pub fn new(actions: u32, cells: u32, states: u32, depth_limit: u32, dirichlet_e: f64, condition: Condition, root_state: u32) -> Tree {
+        let mut tree = Tree {
+            actions,
+            cells,
+            states,
+            depth_limit,
+            outcomes: states + 2,
+            dirichlet_e,
+            condition,
+            parent: Vec::new(),
+            action: Vec::new(),
+            outcome: Vec::new(),
+            depth: Vec::new(),
+            arrivals: Vec::new(),
+            edge_n: Vec::new(),
+            edge_q: Vec::new(),
+            edge_total: Vec::new(),
+            children: Vec::new(),
+            pooled: BTreeMap::new(),
+        };
+        tree.push_node(ROOT, NO_ACTION, root_state, 0);
+        tree
+    }
+
+    pub fn len(&self) -> u32 {
+        self.parent.len() as u32
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.parent.is_empty()
+    }
+
+    pub fn edge(&self, node: u32, action: u32) -> usize {
+        (node * self.actions + action) as usize
+    }
+
+    pub fn is_terminal(&self, node: u32) -> bool {
+        self.outcome[node as usize] >= self.states
+    }
+
+    /// Visits of a node: Σ over its edges.
+    pub fn visits(&self, node: u32) -> u32 {
+        let e = self.edge(node, 0);
+        self.edge_n[e..e + self.actions as usize].iter().sum()
+    }
+
+    pub fn child(&self, node: u32, action: u32, outcome: u32) -> Option<u32> {
+        let kids = &self.children[self.edge(node, action)];
+        kids.binary_search_by_key(&outcome, |(o, _)| *o).ok().map(|i| kids[i].1)
+    }
+
+    /// The child for (action, outcome), created if new; returns (child, created).
+    pub fn child_or_insert(&mut self, node: u32, action: u32, outcome: u32) -> (u32, bool) {
+        let e = self.edge(node, action);
+        match self.children[e].binary_search_by_key(&outcome, |(o, _)| *o) {
+            Ok(i) => (self.children[e][i].1, false),
+            Err(i) => {
+                let id = self.len();
+                let depth = self.depth[node as usize] + 1;
+                self.push_node(node, action, outcome, depth);
+                self.children[e].insert(i, (outcome, id));
+                (id, true)
+            }
+        }
+    }
+
+    fn push_node(&mut self, parent: u32, action: u32, outcome: u32, depth: u32) {
+        self.parent.push(parent);
+        self.action.push(action);
+        self.outcome.push(outcome);
+        self.depth.push(depth);
+        self.arrivals.extend(std::iter::repeat_n(0, self.cells as usize));
+        let a = self.actions as usize;
+        self.edge_n.extend(std::iter::repeat_n(0, a));
+        self.edge_q.extend(std::iter::repeat_n(0.0, a));
+        self.edge_total.extend(std::iter::repeat_n(0, a * self.cells as usize));
+        self.children.extend(std::iter::repeat_with(Vec::new).take(a));
+    }
+
+    /// The greedy action argmin_u Q(node, u) over tried actions, lowest index on ties; `None`
+    /// if no action was tried.
+    pub fn greedy(&self, node: u32) -> Option<u32> {
+        let e = self.edge(node, 0);
+        (0..self.actions)
+            .filter(|u| self.edge_n[e + *u as usize] > 0)
+            .fold(None, |best: Option<u32>, u| match best {
+                Some(b) if self.edge_q[e + b as usize] <= self.edge_q[e + u as usize] => Some(b),
+                _ => Some(u),
+            })
+    }
+
+    /// The path from the root to `node` as (action, outcome) pairs.
+    pub fn path(&self, node: u32) -> Vec<(u32, u32)> {
+        let mut steps = Vec::new();
+        let mut n = node;
+        while n != ROOT {
+            steps.push((self.action[n as usize], self.outcome[n as usize]));
+            n = self.parent[n as usize];
+        }
+        steps.reverse();
+        steps
+    }
+}
+
+impl Tree {
+    /// Σ over θ cells of the simulations that arrived at `node`.
+    pub fn arrivals_total(&self, node: u32) -> u32 {
+        let c = self.cells as usize;
+        self.arrivals[node as usize * c..(node as usize + 1) * c].iter().sum()
+    }
+}

@@ -1,0 +1,10 @@
+//! What a run leaves for people and for CI: Table 1, timings, digests and golden files. Nothing
+//! here recomputes a result; it formats what the stages produced (or what the log holds).
+
+mod files;
+mod golden;
+mod table1;
+
+pub use files::{write_atomic, write_run_dir};
+pub use golden::{GOLDEN_ENV, check_golden, golden_summary};
+pub use table1::{table1, timings_md};

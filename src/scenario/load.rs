@@ -1,0 +1,140 @@
+//! Reading a scenario file: parse, apply a profile, validate, and turn every failure into an
+//! [`Error::Scenario`] that names the file, line, column and field.
+
+use super::locate::SpanIndex;
+use super::types::Scenario;
+use super::validate::{Invalid, validate};
+use crate::error::{Error, Result};
+use std::path::Path;
+use toml::{Table, Value};
+
+/// The profiles a scenario file declares, in the `[profiles.<name>]` tables.
+pub const PROFILES_KEY: &str = "profiles";
+
+/// Reads, resolves and validates the scenario at `path` under `profile`.
+pub fn load_file(path: &Path, profile: Option<&str>, check: &ModelCheck) -> Result<Scenario> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    load_str(&text, &path.display().to_string(), profile, check)
+}
+
+/// Checks that need the model (action names, state counts, mirror support), supplied by the
+/// caller so this module stays upstream of `model`.
+pub type ModelCheck = dyn Fn(&Scenario) -> Result<(), Invalid>;
+
+/// Like [`load_file`] for text already in memory; `file` labels error messages.
+pub fn load_str(text: &str, file: &str, profile: Option<&str>, check: &ModelCheck) -> Result<Scenario> {
+    let index = SpanIndex::new(text);
+    // Typed first: unknown keys and wrong types in the base come back with exact spans.
+    toml::from_str::<Scenario>(text).map_err(|e| from_toml(&e, file, &index))?;
+    let base: Table = toml::from_str(text).map_err(|e| from_toml(&e, file, &index))?;
+    let mut merged = base.clone();
+    let profiles = merged.remove(PROFILES_KEY);
+    let mut overridden: Vec<Vec<String>> = Vec::new();
+    if let Some(name) = profile {
+        let table = profiles
+            .as_ref()
+            .and_then(|p| p.as_table())
+            .and_then(|p| p.get(name))
+            .and_then(Value::as_table)
+            .ok_or_else(|| {
+                let known = profiles
+                    .as_ref()
+                    .and_then(|p| p.as_table())
+                    .map(|p| p.keys().cloned().collect::<Vec<_>>().join(", "))
+                    .unwrap_or_default();
+                Error::Usage(format!("{file}: no profile `{name}` (the file has: {known})"))
+            })?;
+        let mut path = vec![PROFILES_KEY.to_string(), name.to_string()];
+        overlay(&mut merged, table, &mut path, &mut overridden).map_err(|bad| bad.locate(file, &index))?;
+    }
+    // The profiles themselves must parse as scenarios-in-part: check every one's shape, so a
+    // typo in `paper` is caught while running `ci`.
+    if let Some(Value::Table(all)) = &profiles {
+        for (name, table) in all {
+            let mut scratch = base.clone();
+            scratch.remove(PROFILES_KEY);
+            let mut path = vec![PROFILES_KEY.to_string(), name.clone()];
+            let table = table.as_table().ok_or_else(|| {
+                Invalid::new(path.clone(), "a table of overrides", "a plain value").locate(file, &index)
+            })?;
+            overlay(&mut scratch, table, &mut path, &mut Vec::new()).map_err(|bad| bad.locate(file, &index))?;
+        }
+    }
+    let mut scenario: Scenario = Value::Table(merged).try_into().map_err(|e: toml::de::Error| {
+        let at = overridden.first().cloned().unwrap_or_default();
+        Invalid::new(at, "a value of the field's type", e.message().to_string()).locate(file, &index)
+    })?;
+    scenario.profiles.clear();
+    validate(&scenario).and_then(|()| check(&scenario)).map_err(|bad| {
+        let path = overridden
+            .iter()
+            .find(|o| bad.path.starts_with(&o[2..]))
+            .map(|o| {
+                let mut p = o[..2].to_vec();
+                p.extend_from_slice(&bad.path);
+                p
+            })
+            .unwrap_or_else(|| bad.path.clone());
+        Invalid { path, ..bad }.locate(file, &index)
+    })?;
+    Ok(scenario)
+}
+
+/// Deep-merges a profile's `table` into `base`. Every key must already exist in the base with
+/// the same type: a profile changes budgets, it never invents settings (and so a typo in a
+/// profile is an error, not a new key).
+fn overlay(base: &mut Table, table: &Table, path: &mut Vec<String>, overridden: &mut Vec<Vec<String>>) -> Result<(), Invalid> {
+    for (key, value) in table {
+        path.push(key.clone());
+        let Some(existing) = base.get_mut(key) else {
+            return Err(Invalid::new(path.clone(), "a key that the base scenario sets", format!("`{key}`, which it does not")));
+        };
+        match (existing, value) {
+            (Value::Table(inner), Value::Table(over)) => overlay(inner, over, path, overridden)?,
+            (existing, value) if existing.same_type(value) => {
+                *existing = value.clone();
+                overridden.push(path.clone());
+            }
+            (existing, value) => {
+                return Err(Invalid::new(path.clone(), existing.type_str(), value.type_str()));
+            }
+        }
+        path.pop();
+    }
+    Ok(())
+}
+
+/// A toml/serde error, located and split into expected / found.
+fn from_toml(error: &toml::de::Error, file: &str, index: &SpanIndex<'_>) -> Error {
+    let span = error.span().unwrap_or(0..0);
+    let (line, column) = index.line_column(span.start);
+    let message = error.message().trim().to_string();
+    let (found, expected) = match message.split_once(", expected ") {
+        Some((found, expected)) => (found.to_string(), expected.to_string()),
+        None => (message.clone(), "valid TOML for a tenon scenario".to_string()),
+    };
+    let field = index.path_at(&span);
+    Error::Scenario {
+        file: file.to_string(),
+        line,
+        column,
+        field: if field.is_empty() { "(document)".into() } else { field },
+        expected,
+        found,
+    }
+}
+
+impl Invalid {
+    fn locate(self, file: &str, index: &SpanIndex<'_>) -> Error {
+        let offset = index.span_of(&self.path).map_or(0, |s| s.start);
+        let (line, column) = index.line_column(offset);
+        Error::Scenario {
+            file: file.to_string(),
+            line,
+            column,
+            field: self.path.join("."),
+            expected: self.expected,
+            found: self.found,
+        }
+    }
+}

@@ -1,0 +1,23 @@
+//! Scenario files: TOML → typed, validated, profile-resolved [`Scenario`], and its digest.
+
+mod load;
+mod locate;
+mod types;
+mod validate;
+
+pub use load::{ModelCheck, PROFILES_KEY, load_file, load_str};
+pub use locate::line_column;
+pub use types::*;
+pub use validate::{Invalid, increasing};
+
+impl Scenario {
+    /// The resolved scenario as TOML: what `tenon check` prints and the run log stores.
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).expect("a scenario always serialises")
+    }
+
+    /// blake3 of the canonical bytes of the resolved scenario.
+    pub fn digest(&self) -> String {
+        crate::codec::digest(self)
+    }
+}

@@ -1,0 +1,236 @@
+//! The typed scenario: what a `scenarios/*.toml` file may say. Every struct denies unknown
+//! fields, so a typo is an error, never a silently ignored setting.
+
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+/// One resolved experiment: model, prior, learners, trees, evaluation and the master seed.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Short name; used in the default run directory and in goldens.
+    pub name: String,
+    /// Master seed: every random stream is derived from it.
+    pub seed: u64,
+    pub model: ModelSpec,
+    pub costs: Costs,
+    pub theta: ThetaSpec,
+    /// Bin edges per state dimension, for models with a continuous state.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub state_grid: Option<StateGridSpec>,
+    #[serde(default)]
+    pub learners: BTreeMap<String, LearnerSpec>,
+    #[serde(default)]
+    pub fixed_policies: BTreeMap<String, FixedPolicySpec>,
+    #[serde(default)]
+    pub mirrors: BTreeMap<String, MirrorSpec>,
+    #[serde(default)]
+    pub policy_sets: BTreeMap<String, Vec<String>>,
+    pub jtables: JTableSpec,
+    #[serde(default)]
+    pub trees: BTreeMap<String, TreeSpec>,
+    #[serde(default)]
+    pub replanners: BTreeMap<String, ReplanSpec>,
+    pub evaluation: EvalSpec,
+    /// Budget overrides by profile name (`ci`, `quick`, `paper`), as written in the file.
+    /// Empty once resolved: the resolved scenario is what gets hashed and logged.
+    #[serde(default, skip_serializing)]
+    pub profiles: BTreeMap<String, toml::Table>,
+}
+
+/// Which model, with its own parameters.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum ModelSpec {
+    /// The tiger problem: θ < 0.5 means the tiger is behind the left door.
+    Tiger {
+        /// Probability that listening hears the tiger's true side.
+        listen_accuracy: f64,
+    },
+    /// A corridor where θ selects which of three "fast" actions moves forward.
+    Chain {
+        /// Cells from the start (0) to the goal.
+        length: u32,
+        /// Probability that `crawl` moves forward one cell, whatever θ is.
+        crawl_success: f64,
+        /// Cost of the `probe` action, which shows θ for one step.
+        probe_cost: f64,
+    },
+}
+
+/// Cost of a transition by how it ends. Stochastic shortest path: no discount.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Costs {
+    /// A transition that stays inside S and does not reach the goal.
+    pub step: f64,
+    /// A transition that reaches the goal (ends the episode).
+    pub goal: f64,
+    /// A transition that leaves S (ends the episode).
+    pub outside: f64,
+}
+
+/// θ's prior b0 and the grid of cells the J tables and counts are kept on.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ThetaSpec {
+    pub prior: Prior,
+    pub grid: ThetaGridSpec,
+}
+
+/// A distribution over θ.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Prior {
+    Uniform { low: f64, high: f64 },
+    Points { points: Vec<f64>, weights: Vec<f64> },
+}
+
+/// Cell edges: cell i is [edges[i], edges[i+1]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ThetaGridSpec {
+    pub edges: Vec<f64>,
+}
+
+/// Bin edges of each state dimension (inner edges; values below the first edge fall in bin 0).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StateGridSpec {
+    pub axes: Vec<AxisSpec>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AxisSpec {
+    pub name: String,
+    pub edges: Vec<f64>,
+}
+
+/// Which initial-state distribution of the model.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Initial {
+    /// The fixed evaluation start s0.
+    Start,
+    /// The model's training distribution (covers the states a policy may meet).
+    Train,
+}
+
+/// A robust Q-learner; it produces the policy of the same name.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LearnerSpec {
+    /// θ is drawn from this belief at the start of every episode.
+    pub belief: Prior,
+    pub initial: Initial,
+    pub episodes: u32,
+    pub step_cap: u32,
+    /// Exploration probability, linear in the episode index.
+    pub epsilon: Linear,
+    /// Learning rate, linear in the episode index.
+    pub alpha: Linear,
+}
+
+/// A value that moves linearly from `start` (first episode) to `end` (last episode).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Linear {
+    pub start: f64,
+    pub end: f64,
+}
+
+/// A stationary policy written out by hand: one action name per discrete state.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FixedPolicySpec {
+    pub actions: Vec<String>,
+}
+
+/// The mirror image of another policy (the model must declare a mirror map).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MirrorSpec {
+    pub of: String,
+}
+
+/// How J tables are estimated: every-visit Monte Carlo per θ cell.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct JTableSpec {
+    pub episodes_per_cell: u32,
+    pub step_cap: u32,
+    pub initial: Initial,
+}
+
+/// One search tree from the evaluation start s0.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TreeSpec {
+    pub policy_set: String,
+    /// Depth D ≥ 1: nodes at depth D are valued by the leaf rule.
+    pub depth: u32,
+    pub simulations: u32,
+    /// UCT exploration constant, in cost units.
+    pub uct_c: f64,
+    /// Dirichlet prior weight e per discrete outcome (> 0).
+    pub dirichlet_e: f64,
+    pub condition: Condition,
+    pub leaf: LeafSpec,
+}
+
+/// What the outcome counts behind the posterior are conditioned on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Condition {
+    /// The discrete history (one count table per tree edge), as in the paper.
+    History,
+    /// Counts pooled by (current discrete state, action) across the tree.
+    State,
+}
+
+/// How a new node and a depth-D node are valued.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum LeafSpec {
+    /// min over π ∈ M of Σ_i Pr(θ_i | h, v) J[π][i][s].
+    Bayes,
+    /// BAMCP-style: the cost of rolling `policy` out from the leaf, capped at `step_cap` steps.
+    Rollout { policy: String, step_cap: u32 },
+}
+
+/// Robust replanning: re-choose the best π ∈ M by the tree's posterior at every step.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ReplanSpec {
+    /// The tree whose policy set and counts supply the posterior.
+    pub tree: String,
+}
+
+/// How every row of Table 1 is evaluated.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EvalSpec {
+    /// Names of policies, trees (their deployed π^p_D) and replanners.
+    pub policies: Vec<String>,
+    pub episodes: u32,
+    pub step_cap: u32,
+    /// θ of each episode; one stream shared by every row.
+    pub theta: Prior,
+    pub start: Initial,
+    /// Edges of the per-θ bins; default: the θ grid's cells.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bins: Option<Vec<f64>>,
+}
+
+impl Scenario {
+    /// Every policy name, in a fixed order: learners, fixed policies, mirrors.
+    pub fn policy_names(&self) -> Vec<&str> {
+        self.learners
+            .keys()
+            .chain(self.fixed_policies.keys())
+            .chain(self.mirrors.keys())
+            .map(String::as_str)
+            .collect()
+    }
+}

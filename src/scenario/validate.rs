@@ -1,0 +1,217 @@
+//! Semantic checks that serde cannot make: positive budgets, increasing edges, a θ grid that
+//! covers the prior, names that refer to things that exist.
+
+use super::types::*;
+use std::collections::BTreeSet;
+
+/// One failed check: the dotted path of the field, what was expected, what was found.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Invalid {
+    pub path: Vec<String>,
+    pub expected: String,
+    pub found: String,
+}
+
+impl Invalid {
+    pub fn new(path: Vec<String>, expected: impl Into<String>, found: impl Into<String>) -> Invalid {
+        Invalid {
+            path,
+            expected: expected.into(),
+            found: found.into(),
+        }
+    }
+
+    /// Convenience for a path written as `"a.b.c"`.
+    pub fn at(path: &str, expected: impl Into<String>, found: impl Into<String>) -> Invalid {
+        Invalid::new(path.split('.').map(String::from).collect(), expected, found)
+    }
+}
+
+type Check = Result<(), Invalid>;
+
+fn positive(path: &str, value: u32) -> Check {
+    if value == 0 {
+        return Err(Invalid::at(path, "a positive count", "0"));
+    }
+    Ok(())
+}
+
+fn probability(path: &str, value: f64) -> Check {
+    if !(0.0..=1.0).contains(&value) {
+        return Err(Invalid::at(path, "a probability in [0, 1]", value.to_string()));
+    }
+    Ok(())
+}
+
+fn finite(path: &str, value: f64) -> Check {
+    if !value.is_finite() {
+        return Err(Invalid::at(path, "a finite number", value.to_string()));
+    }
+    Ok(())
+}
+
+/// Edges must be finite and strictly increasing, with at least `min_len` of them.
+pub fn increasing(path: &str, edges: &[f64], min_len: usize) -> Check {
+    if edges.len() < min_len {
+        return Err(Invalid::at(path, format!("at least {min_len} bin edges"), format!("{} edges", edges.len())));
+    }
+    for (i, pair) in edges.windows(2).enumerate() {
+        if !(pair[0] < pair[1]) || !pair[0].is_finite() || !pair[1].is_finite() {
+            return Err(Invalid::at(
+                &format!("{path}.{}", i + 1),
+                format!("an edge greater than {}", pair[0]),
+                pair[1].to_string(),
+            ));
+        }
+    }
+    Ok(())
+}
+
+fn prior(path: &str, prior: &Prior) -> Check {
+    match prior {
+        Prior::Uniform { low, high } => {
+            finite(&format!("{path}.low"), *low)?;
+            if !(low < high) || !high.is_finite() {
+                return Err(Invalid::at(&format!("{path}.high"), format!("a number greater than low = {low}"), high.to_string()));
+            }
+        }
+        Prior::Points { points, weights } => {
+            if points.is_empty() {
+                return Err(Invalid::at(&format!("{path}.points"), "at least one point", "none"));
+            }
+            if weights.len() != points.len() {
+                return Err(Invalid::at(
+                    &format!("{path}.weights"),
+                    format!("{} weights, one per point", points.len()),
+                    format!("{} weights", weights.len()),
+                ));
+            }
+            for (i, w) in weights.iter().enumerate() {
+                if !(*w >= 0.0) || !w.is_finite() {
+                    return Err(Invalid::at(&format!("{path}.weights.{i}"), "a non-negative weight", w.to_string()));
+                }
+            }
+            if weights.iter().sum::<f64>() <= 0.0 {
+                return Err(Invalid::at(&format!("{path}.weights"), "a positive total weight", "0"));
+            }
+            for (i, p) in points.iter().enumerate() {
+                finite(&format!("{path}.points.{i}"), *p)?;
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The θ grid must cover every value `prior` can produce.
+fn covered(path: &str, prior: &Prior, edges: &[f64]) -> Check {
+    let (lo, hi) = (edges[0], edges[edges.len() - 1]);
+    let outside = match prior {
+        Prior::Uniform { low, high } => (*low < lo || *high > hi).then(|| format!("[{low}, {high}]")),
+        Prior::Points { points, .. } => points.iter().find(|p| **p < lo || **p >= hi).map(|p| p.to_string()),
+    };
+    match outside {
+        Some(found) => Err(Invalid::at(path, format!("a distribution inside the θ grid [{lo}, {hi})"), found)),
+        None => Ok(()),
+    }
+}
+
+fn known(path: &str, name: &str, what: &str, names: &BTreeSet<&str>) -> Check {
+    if !names.contains(name) {
+        let list = names.iter().copied().collect::<Vec<_>>().join(", ");
+        return Err(Invalid::at(path, format!("the name of a {what} ({list})"), format!("`{name}`")));
+    }
+    Ok(())
+}
+
+/// Every check that needs no model knowledge; the first failure wins.
+pub fn validate(s: &Scenario) -> Check {
+    for (field, value) in [("costs.step", s.costs.step), ("costs.goal", s.costs.goal), ("costs.outside", s.costs.outside)] {
+        finite(field, value)?;
+    }
+    prior("theta.prior", &s.theta.prior)?;
+    increasing("theta.grid.edges", &s.theta.grid.edges, 2)?;
+    covered("theta.prior", &s.theta.prior, &s.theta.grid.edges)?;
+    if let Some(grid) = &s.state_grid {
+        for (i, axis) in grid.axes.iter().enumerate() {
+            increasing(&format!("state_grid.axes.{i}.edges"), &axis.edges, 1)?;
+        }
+    }
+    let mut policies: BTreeSet<&str> = BTreeSet::new();
+    for name in s.policy_names() {
+        if !policies.insert(name) {
+            return Err(Invalid::at(&format!("mirrors.{name}"), "a policy name used once", format!("`{name}` twice")));
+        }
+    }
+    for (name, l) in &s.learners {
+        let p = format!("learners.{name}");
+        prior(&format!("{p}.belief"), &l.belief)?;
+        covered(&format!("{p}.belief"), &l.belief, &s.theta.grid.edges)?;
+        positive(&format!("{p}.episodes"), l.episodes)?;
+        positive(&format!("{p}.step_cap"), l.step_cap)?;
+        probability(&format!("{p}.epsilon.start"), l.epsilon.start)?;
+        probability(&format!("{p}.epsilon.end"), l.epsilon.end)?;
+        for (end, v) in [("start", l.alpha.start), ("end", l.alpha.end)] {
+            if !(v > 0.0 && v <= 1.0) {
+                return Err(Invalid::at(&format!("{p}.alpha.{end}"), "a learning rate in (0, 1]", v.to_string()));
+            }
+        }
+    }
+    for (name, m) in &s.mirrors {
+        known(&format!("mirrors.{name}.of"), &m.of, "policy", &policies)?;
+        if s.mirrors.contains_key(&m.of) {
+            return Err(Invalid::at(&format!("mirrors.{name}.of"), "a learned or fixed policy", format!("the mirror `{}`", m.of)));
+        }
+    }
+    for (name, members) in &s.policy_sets {
+        if members.is_empty() {
+            return Err(Invalid::at(&format!("policy_sets.{name}"), "at least one policy", "an empty set"));
+        }
+        for (i, member) in members.iter().enumerate() {
+            known(&format!("policy_sets.{name}.{i}"), member, "policy", &policies)?;
+        }
+    }
+    positive("jtables.episodes_per_cell", s.jtables.episodes_per_cell)?;
+    positive("jtables.step_cap", s.jtables.step_cap)?;
+    let sets: BTreeSet<&str> = s.policy_sets.keys().map(String::as_str).collect();
+    for (name, t) in &s.trees {
+        let p = format!("trees.{name}");
+        known(&format!("{p}.policy_set"), &t.policy_set, "policy set", &sets)?;
+        positive(&format!("{p}.depth"), t.depth)?;
+        positive(&format!("{p}.simulations"), t.simulations)?;
+        if !(t.uct_c >= 0.0) || !t.uct_c.is_finite() {
+            return Err(Invalid::at(&format!("{p}.uct_c"), "a non-negative constant", t.uct_c.to_string()));
+        }
+        if !(t.dirichlet_e > 0.0) || !t.dirichlet_e.is_finite() {
+            return Err(Invalid::at(&format!("{p}.dirichlet_e"), "a positive Dirichlet weight", t.dirichlet_e.to_string()));
+        }
+        if let LeafSpec::Rollout { policy, step_cap } = &t.leaf {
+            known(&format!("{p}.leaf.policy"), policy, "policy", &policies)?;
+            positive(&format!("{p}.leaf.step_cap"), *step_cap)?;
+        }
+    }
+    let trees: BTreeSet<&str> = s.trees.keys().map(String::as_str).collect();
+    for (name, r) in &s.replanners {
+        known(&format!("replanners.{name}.tree"), &r.tree, "tree", &trees)?;
+    }
+    let mut rows: BTreeSet<&str> = policies.clone();
+    for name in s.trees.keys().chain(s.replanners.keys()) {
+        if !rows.insert(name) {
+            return Err(Invalid::at(&format!("trees.{name}"), "a name not used by a policy", format!("`{name}` twice")));
+        }
+    }
+    let e = &s.evaluation;
+    positive("evaluation.episodes", e.episodes)?;
+    positive("evaluation.step_cap", e.step_cap)?;
+    prior("evaluation.theta", &e.theta)?;
+    covered("evaluation.theta", &e.theta, &s.theta.grid.edges)?;
+    if e.policies.is_empty() {
+        return Err(Invalid::at("evaluation.policies", "at least one row to evaluate", "none"));
+    }
+    for (i, row) in e.policies.iter().enumerate() {
+        known(&format!("evaluation.policies.{i}"), row, "policy, tree or replanner", &rows)?;
+    }
+    if let Some(bins) = &e.bins {
+        increasing("evaluation.bins", bins, 2)?;
+    }
+    Ok(())
+}
