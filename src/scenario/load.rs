@@ -60,24 +60,40 @@ pub fn load_str(text: &str, file: &str, profile: Option<&str>, check: &ModelChec
             overlay(&mut scratch, table, &mut path, &mut Vec::new()).map_err(|bad| bad.locate(file, &index))?;
         }
     }
-    let mut scenario: Scenario = Value::Table(merged).try_into().map_err(|e: toml::de::Error| {
-        let at = overridden.first().cloned().unwrap_or_default();
-        Invalid::new(at, "a value of the field's type", e.message().to_string()).locate(file, &index)
+    // Re-read the merged document as text so a type error introduced by a profile comes back
+    // with a span, hence a field path, which then points at the profile's line.
+    let merged_text = toml::to_string(&merged).expect("a TOML table always serialises");
+    let mut scenario: Scenario = toml::from_str(&merged_text).map_err(|e| {
+        let merged_index = SpanIndex::new(&merged_text);
+        let path: Vec<String> = merged_index.path_at(&e.span().unwrap_or(0..0)).split('.').map(String::from).collect();
+        let (found, expected) = split_message(e.message());
+        let bad = Invalid::new(path, expected, found);
+        relocate(bad, &overridden).locate(file, &index)
     })?;
     scenario.profiles.clear();
-    validate(&scenario).and_then(|()| check(&scenario)).map_err(|bad| {
-        let path = overridden
-            .iter()
-            .find(|o| bad.path.starts_with(&o[2..]))
-            .map(|o| {
-                let mut p = o[..2].to_vec();
-                p.extend_from_slice(&bad.path);
-                p
-            })
-            .unwrap_or_else(|| bad.path.clone());
-        Invalid { path, ..bad }.locate(file, &index)
-    })?;
+    validate(&scenario).and_then(|()| check(&scenario)).map_err(|bad| relocate(bad, &overridden).locate(file, &index))?;
     Ok(scenario)
+}
+
+/// Points a failure in an overridden field at the profile line that set it.
+fn relocate(bad: Invalid, overridden: &[Vec<String>]) -> Invalid {
+    match overridden.iter().find(|o| bad.path.starts_with(&o[2..])) {
+        Some(o) => {
+            let mut path = o[..2].to_vec();
+            path.extend_from_slice(&bad.path);
+            Invalid { path, ..bad }
+        }
+        None => bad,
+    }
+}
+
+/// serde's "X, expected Y" as (found, expected).
+fn split_message(message: &str) -> (String, String) {
+    let message = message.trim();
+    match message.split_once(", expected ") {
+        Some((found, expected)) => (found.to_string(), expected.to_string()),
+        None => (message.to_string(), "valid TOML for a tenon scenario".to_string()),
+    }
 }
 
 /// Deep-merges a profile's `table` into `base`. Every key must already exist in the base with
@@ -108,11 +124,7 @@ fn overlay(base: &mut Table, table: &Table, path: &mut Vec<String>, overridden: 
 fn from_toml(error: &toml::de::Error, file: &str, index: &SpanIndex<'_>) -> Error {
     let span = error.span().unwrap_or(0..0);
     let (line, column) = index.line_column(span.start);
-    let message = error.message().trim().to_string();
-    let (found, expected) = match message.split_once(", expected ") {
-        Some((found, expected)) => (found.to_string(), expected.to_string()),
-        None => (message.clone(), "valid TOML for a tenon scenario".to_string()),
-    };
+    let (found, expected) = split_message(error.message());
     let field = index.path_at(&span);
     Error::Scenario {
         file: file.to_string(),

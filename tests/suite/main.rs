@@ -1,4 +1,9 @@
 //! tenon's integration tests, one binary with a module per concern.
 
+mod cli;
 mod common;
+mod determinism;
 mod exact;
+mod golden;
+mod scenario_errors;
+mod tidy;

@@ -1,0 +1,123 @@
+//! The commands at the process boundary: check, run, tree, report, and the run file they share.
+
+use super::common::{root, tenon_bin};
+use serde_json::Value;
+use std::path::PathBuf;
+use std::process::Command;
+
+fn tenon(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(tenon_bin()).args(args).output().unwrap();
+    (out.status.code().unwrap_or(-1), String::from_utf8(out.stdout).unwrap(), String::from_utf8(out.stderr).unwrap())
+}
+
+/// One logged tiger run shared by the tests below.
+fn tiger_run() -> PathBuf {
+    static RUN: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
+    RUN.get_or_init(|| {
+        let dir = std::env::temp_dir().join(format!("tenon-cli-{}", std::process::id()));
+        let scenario = root().join("scenarios/tiger.toml");
+        let (code, _, err) = tenon(&["run", scenario.to_str().unwrap(), "--profile", "ci", "--out", dir.to_str().unwrap()]);
+        assert_eq!(code, 0, "{err}");
+        dir
+    })
+    .clone()
+}
+
+#[test]
+fn check_prints_a_resolved_scenario_that_reparses_to_the_same_digest() {
+    let path = root().join("scenarios/chain.toml");
+    let (code, out, _) = tenon(&["check", path.to_str().unwrap(), "--profile", "ci"]);
+    assert_eq!(code, 0);
+    let digest = out.lines().last().unwrap().trim_start_matches("# digest: ").to_string();
+    let scenario = tenon::load_scenario(&path, Some("ci")).unwrap();
+    assert_eq!(digest, scenario.digest());
+    let reparsed = tenon::load_scenario_str(&out, "check output", None).unwrap();
+    assert_eq!(reparsed, scenario);
+    assert!(!out.contains("[profiles"), "the resolved scenario has no profiles");
+}
+
+#[test]
+fn run_writes_the_run_directory_without_part_files() {
+    let dir = tiger_run();
+    for file in ["run.mcap", "digests.json", "table1.md", "timings.md"] {
+        assert!(dir.join(file).is_file(), "{file}");
+    }
+    let leftovers: Vec<_> = std::fs::read_dir(&dir).unwrap().filter_map(|e| e.ok()).filter(|e| e.file_name().to_string_lossy().ends_with(".part")).collect();
+    assert!(leftovers.is_empty());
+}
+
+#[test]
+fn log_counts_match_the_runs_own_summary_and_every_channel_has_a_schema() {
+    let log = tenon::log::read_run(&tiger_run().join("run.mcap")).unwrap();
+    let summary = &log.messages("/run/summary")[0]["message_counts"];
+    let counts = summary.as_object().unwrap();
+    assert_eq!(counts.len(), log.topics.len());
+    for (topic, messages) in &log.topics {
+        assert_eq!(counts[topic].as_u64(), Some(messages.len() as u64), "{topic}");
+    }
+    assert_eq!(log.messages("/plan/tree-d3/node").len() as u64, counts["/plan/tree-d3/node"].as_u64().unwrap());
+    assert_eq!(log.messages("/eval/tree-d3/episode").len(), 5000);
+    assert_eq!(log.metadata["profile"], "ci");
+    for topic in log.topics.keys() {
+        assert_ne!(tenon::log::schema_for(topic).0, "tenon.Any", "{topic} has a real schema");
+    }
+}
+
+#[test]
+fn tree_json_shows_visits_q_and_a_posterior_that_sums_to_one() {
+    let run = tiger_run().join("run.mcap");
+    let (code, out, err) = tenon(&["tree", run.to_str().unwrap(), "--tree", "tree-d3", "--format", "json", "--depth", "2"]);
+    assert_eq!(code, 0, "{err}");
+    let v: Value = serde_json::from_str(&out).unwrap();
+    let nodes = v["nodes"].as_array().unwrap();
+    assert_eq!(nodes[0]["n"], 100_000, "the root saw every simulation");
+    assert_eq!(nodes[0]["greedy"], "listen");
+    assert!(nodes.iter().any(|n| n["depth"] == 2));
+    for node in nodes {
+        let total: f64 = node["posterior"].as_array().unwrap().iter().map(|c| c["p"].as_f64().unwrap()).sum();
+        assert!((total - 1.0).abs() < 1e-12, "posterior sums to 1: {total}");
+        assert_eq!(node["actions"].as_array().unwrap().len(), 3);
+    }
+    // After hearing the tiger on the left, the posterior leans left (cell 0) and the leaf opens
+    // the right door: open-right and listen-then-open tie there, and the first policy of M wins.
+    let (code, out, _) = tenon(&["tree", run.to_str().unwrap(), "--tree", "tree-d3", "--path", "listen,heard-left", "--depth", "0", "--format", "json"]);
+    assert_eq!(code, 0);
+    let node = &serde_json::from_str::<Value>(&out).unwrap()["nodes"][0];
+    let p_left = node["posterior"][0]["p"].as_f64().unwrap();
+    assert!((p_left - 0.85).abs() < 0.02, "Bayes: 0.85, got {p_left}");
+    assert_eq!(node["leaf"]["policy"], "open-right");
+}
+
+#[test]
+fn tree_dot_is_a_graph_and_bad_paths_are_usage_errors() {
+    let run = tiger_run().join("run.mcap");
+    let (code, out, _) = tenon(&["tree", run.to_str().unwrap(), "--format", "dot", "--depth", "2", "--top", "2"]);
+    assert_eq!(code, 0);
+    assert!(out.starts_with("digraph") && out.contains("->") && out.trim_end().ends_with('}'));
+    let (code, _, err) = tenon(&["tree", run.to_str().unwrap(), "--path", "listen,heard-middle"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("expected one of [heard-left, heard-right], found `heard-middle`"), "{err}");
+    let (code, _, err) = tenon(&["tree", run.to_str().unwrap(), "--tree", "nope"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("no tree `nope`"), "{err}");
+}
+
+#[test]
+fn report_reproduces_table1_from_the_log() {
+    let dir = tiger_run();
+    let written = std::fs::read_to_string(dir.join("table1.md")).unwrap();
+    let (code, out, _) = tenon(&["report", dir.join("run.mcap").to_str().unwrap()]);
+    assert_eq!(code, 0);
+    assert_eq!(out, written, "the report from the log equals the run's own table");
+    assert!(out.contains("| tree-d3 | 5000 |"));
+}
+
+#[test]
+fn a_file_that_is_not_a_run_is_a_clear_error() {
+    let path = std::env::temp_dir().join(format!("tenon-not-mcap-{}.mcap", std::process::id()));
+    std::fs::write(&path, b"hello").unwrap();
+    let (code, _, err) = tenon(&["tree", path.to_str().unwrap()]);
+    assert_eq!(code, 2);
+    assert!(err.contains("at byte 0: expected the MCAP magic bytes"), "{err}");
+    let _ = std::fs::remove_file(&path);
+}

@@ -1,0 +1,84 @@
+//! Broken scenarios exit 2 with a message naming the file, line, column and field.
+
+use super::common::{root, tenon_bin};
+use std::process::Command;
+
+/// Writes `tiger.toml` with one edit and runs `tenon check` on it; returns stderr.
+fn check_broken(label: &str, from: &str, to: &str) -> String {
+    let text = std::fs::read_to_string(root().join("scenarios/tiger.toml")).unwrap();
+    assert!(text.contains(from), "{label}: the edit must apply");
+    let path = std::env::temp_dir().join(format!("tenon-broken-{label}-{}.toml", std::process::id()));
+    std::fs::write(&path, text.replacen(from, to, 1)).unwrap();
+    let out = Command::new(tenon_bin()).args(["check", "--profile", "ci"]).arg(&path).output().unwrap();
+    let _ = std::fs::remove_file(&path);
+    assert_eq!(out.status.code(), Some(2), "{label}: exit code");
+    assert!(out.stdout.is_empty(), "{label}: nothing on stdout");
+    String::from_utf8(out.stderr).unwrap()
+}
+
+fn assert_names(stderr: &str, line: u32, field: &str, expected: &str) {
+    assert!(stderr.contains(&format!(".toml:{line}:")), "line {line} in: {stderr}");
+    assert!(stderr.contains(&format!("field `{field}`")), "field {field} in: {stderr}");
+    assert!(stderr.contains(expected), "`{expected}` in: {stderr}");
+}
+
+#[test]
+fn misspelled_key() {
+    let e = check_broken("typo", "episodes = 40000", "episdes = 40000");
+    assert_names(&e, 29, "learners.robust.episdes", "expected one of `belief`");
+}
+
+#[test]
+fn negative_episode_count() {
+    let e = check_broken("negative", "episodes = 40000", "episodes = -5");
+    assert_names(&e, 29, "learners.robust.episodes", "expected u32, found invalid value: integer `-5`");
+}
+
+#[test]
+fn policy_set_naming_an_unknown_policy() {
+    let e = check_broken("unknown", "M = [\"open-left\"", "M = [\"open-lfet\"");
+    assert_names(&e, 48, "policy_sets.M.0", "found `open-lfet`");
+}
+
+#[test]
+fn non_increasing_theta_edges() {
+    let e = check_broken("edges", "edges = [-0.5, 0.5, 1.5]", "edges = [-0.5, 0.5, 0.5]");
+    assert_names(&e, 23, "theta.grid.edges.2", "an edge greater than 0.5");
+}
+
+#[test]
+fn depth_zero_tree() {
+    let e = check_broken("depth", "depth = 3", "depth = 0");
+    assert_names(&e, 57, "trees.tree-d3.depth", "a positive count");
+}
+
+#[test]
+fn theta_grid_that_does_not_cover_the_prior() {
+    let e = check_broken("cover", "edges = [-0.5, 0.5, 1.5]", "edges = [-0.5, 0.5]");
+    assert_names(&e, 17, "theta.prior", "inside the θ grid");
+}
+
+#[test]
+fn typo_in_a_profile_points_at_the_profile() {
+    let e = check_broken("profile", "learners.robust.episodes = 5000", "learners.robust.episods = 5000");
+    assert_names(&e, 93, "profiles.ci.learners.robust.episods", "a key that the base scenario sets");
+}
+
+#[test]
+fn bad_value_from_a_profile_points_at_the_profile() {
+    let e = check_broken("profile-neg", "evaluation.episodes = 5000", "evaluation.episodes = -1");
+    assert_names(&e, 98, "profiles.ci.evaluation.episodes", "expected u32");
+}
+
+#[test]
+fn fixed_policy_with_an_unknown_action() {
+    let e = check_broken("action", "[\"listen\", \"open-right\", \"open-left\"]", "[\"listen\", \"open-rihgt\", \"open-left\"]");
+    assert_names(&e, 42, "fixed_policies.listen-then-open.actions.1", "an action (listen, open-left, open-right)");
+}
+
+#[test]
+fn unknown_profile_is_a_usage_error() {
+    let out = Command::new(tenon_bin()).args(["check", "--profile", "huge"]).arg(root().join("scenarios/tiger.toml")).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no profile `huge` (the file has: ci, paper, quick)"));
+}
