@@ -8,6 +8,9 @@ fn output(cmd: &str, args: &[&str]) -> Option<String> {
     out.status.success().then(|| String::from_utf8_lossy(&out.stdout).trim().to_string())
 }
 
+/// The crates whose versions decide results (goldens are tied to them).
+const PINNED: &[&str] = &["rand_chacha", "rand_core", "blake3", "postcard", "mcap", "serde", "toml", "rapier2d-f64", "parry2d-f64"];
+
 fn main() {
     let rustc = std::env::var("RUSTC").unwrap_or_else(|_| "rustc".into());
     let version = output(&rustc, &["--version"]).unwrap_or_else(|| "unknown".into());
@@ -24,10 +27,10 @@ fn main() {
     for line in lock.lines() {
         if let Some(n) = line.strip_prefix("name = ") {
             name = Some(n.trim_matches('"').to_string());
-        } else if let (Some(v), Some(n)) = (line.strip_prefix("version = "), name.take()) {
-            if ["rand_chacha", "rand_core", "blake3", "postcard", "mcap", "serde", "toml", "rapier2d-f64", "parry2d-f64"].contains(&n.as_str()) {
-                crates.push(format!("{n}={}", v.trim_matches('"')));
-            }
+        } else if let (Some(v), Some(n)) = (line.strip_prefix("version = "), name.take())
+            && PINNED.contains(&n.as_str())
+        {
+            crates.push(format!("{n}={}", v.trim_matches('"')));
         }
     }
     println!("cargo:rustc-env=TENON_CRATES={}", crates.join(","));

@@ -4,7 +4,7 @@
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use std::path::Path;
 use tenon::grid::ThetaGrid;
-use tenon::learn::{JTable, Policy, estimate_jtable, fixed_policy};
+use tenon::learn::{JTable, JTableInput, Policy, estimate_jtable, fixed_policy};
 use tenon::model::{Chain, Model, Tiger};
 use tenon::plan::{SearchInput, search};
 use tenon::record::Buffer;
@@ -24,10 +24,24 @@ fn bench_tree<M: Model>(c: &mut Criterion, label: &str, model: &M, s: &Scenario,
         .iter()
         .map(|p| match s.fixed_policies.get(p) {
             Some(f) => fixed_policy(model, p, f),
+            // A learned policy: the bench stands in "always crawl" (action 3), a safe choice.
             None => Policy { name: p.clone(), source: tenon::learn::PolicySource::Fixed, actions: vec![3; model.num_states() as usize] },
         })
         .collect();
-    let jtables: Vec<JTable> = policies.iter().map(|p| estimate_jtable(model, p, &s.theta.prior, &grid, &s.jtables, s.costs.step, s.seed)).collect();
+    let jtables: Vec<JTable> = policies
+        .iter()
+        .map(|policy| {
+            estimate_jtable(&JTableInput {
+                model,
+                policy,
+                prior: &s.theta.prior,
+                theta_grid: &grid,
+                spec: &s.jtables,
+                step_cost: s.costs.step,
+                seed: s.seed,
+            })
+        })
+        .collect();
     let mut spec = spec;
     spec.simulations = SIMULATIONS;
     let mut group = c.benchmark_group("uct");

@@ -24,10 +24,6 @@ mod tests {
     #[test]
     fn encoding_is_pinned() {
         assert_eq!(encode(&(3u32, -0.5f64, "ab")), vec![1, 3, 0, 0, 0, 0, 0, 0, 224, 191, 2, 97, 98]);
-        assert_eq!(
-            digest(&7u64),
-            blake3::hash(&[1, 7]).to_hex().to_string(),
-            "digest is blake3 over (version, value)"
-        );
+        assert_eq!(digest(&7u64), blake3::hash(&[1, 7]).to_hex().to_string(), "digest is blake3 over (version, value)");
     }
 }

@@ -12,22 +12,10 @@ pub type Result<T, E = Error> = std::result::Result<T, E>;
 pub enum Error {
     /// A scenario file that does not parse or does not validate.
     #[error("{file}:{line}:{column}: field `{field}`: expected {expected}, found {found}")]
-    Scenario {
-        file: String,
-        line: u32,
-        column: u32,
-        field: String,
-        expected: String,
-        found: String,
-    },
+    Scenario { file: String, line: u32, column: u32, field: String, expected: String, found: String },
     /// A run file (MCAP) that tenon cannot read.
     #[error("{file}: at byte {offset}: expected {expected}, found {found}")]
-    RunFile {
-        file: String,
-        offset: u64,
-        expected: String,
-        found: String,
-    },
+    RunFile { file: String, offset: u64, expected: String, found: String },
     /// A command-line request that names something the run does not have.
     #[error("{0}")]
     Usage(String),
@@ -58,9 +46,6 @@ impl Error {
 
     /// Wraps an I/O error with the path it concerns.
     pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Error {
-        Error::Io {
-            path: path.into(),
-            source,
-        }
+        Error::Io { path: path.into(), source }
     }
 }

@@ -31,10 +31,7 @@ impl ThetaGrid {
                 }
             }
         }
-        ThetaGrid {
-            edges: edges.to_vec(),
-            mass,
-        }
+        ThetaGrid { edges: edges.to_vec(), mass }
     }
 
     pub fn cells(&self) -> usize {
@@ -66,11 +63,7 @@ pub fn sample_in_cell(prior: &Prior, grid: &ThetaGrid, cell: usize, rng: &mut St
     match prior {
         Prior::Uniform { low, high } => rng.uniform_in(lo.max(*low), hi.min(*high)),
         Prior::Points { points, weights } => {
-            let w: Vec<f64> = points
-                .iter()
-                .zip(weights)
-                .map(|(p, w)| if cell_index(&grid.edges, *p) == cell { *w } else { 0.0 })
-                .collect();
+            let w: Vec<f64> = points.iter().zip(weights).map(|(p, w)| if cell_index(&grid.edges, *p) == cell { *w } else { 0.0 }).collect();
             points[rng.weighted(&w)]
         }
     }
@@ -85,9 +78,7 @@ pub struct StateGrid {
 
 impl StateGrid {
     pub fn new(spec: &StateGridSpec) -> StateGrid {
-        StateGrid {
-            axes: spec.axes.iter().map(|a| a.edges.clone()).collect(),
-        }
+        StateGrid { axes: spec.axes.iter().map(|a| a.edges.clone()).collect() }
     }
 
     /// Bins per axis.
@@ -107,9 +98,10 @@ impl StateGrid {
     /// Flat index of a point (one value per axis).
     pub fn encode(&self, point: &[f64]) -> u32 {
         assert_eq!(point.len(), self.axes.len(), "one value per axis");
-        self.axes.iter().zip(point).fold(0u32, |flat, (edges, x)| {
-            flat * (edges.len() as u32 + 1) + edges.partition_point(|e| *e <= *x) as u32
-        })
+        self.axes
+            .iter()
+            .zip(point)
+            .fold(0u32, |flat, (edges, x)| flat * (edges.len() as u32 + 1) + edges.partition_point(|e| *e <= *x) as u32)
     }
 
     /// Bin per axis of a flat index.
@@ -162,11 +154,8 @@ mod tests {
         assert_eq!(grid.len(), 24);
         for flat in 0..grid.len() {
             let bins = grid.decode(flat);
-            let point: Vec<f64> = bins
-                .iter()
-                .zip(&grid.axes)
-                .map(|(b, edges)| if *b == 0 { edges[0] - 1.0 } else { edges[*b as usize - 1] })
-                .collect();
+            let point: Vec<f64> =
+                bins.iter().zip(&grid.axes).map(|(b, edges)| if *b == 0 { edges[0] - 1.0 } else { edges[*b as usize - 1] }).collect();
             assert_eq!(grid.encode(&point), flat, "{bins:?}");
         }
     }

@@ -13,20 +13,20 @@
 //! println!("{}", output.digests["run"]);
 //! ```
 
-pub mod error;
+pub mod cli;
 pub mod codec;
-pub mod scenario;
-pub mod rng;
-pub mod record;
-pub mod model;
+pub mod error;
+pub mod eval;
 pub mod grid;
 pub mod learn;
-pub mod plan;
-pub mod eval;
-pub mod pipeline;
 pub mod log;
+pub mod model;
+pub mod pipeline;
+pub mod plan;
+pub mod record;
 pub mod report;
-pub mod cli;
+pub mod rng;
+pub mod scenario;
 
 pub use error::{Error, Result};
 pub use scenario::Scenario;

@@ -7,7 +7,7 @@
 use crate::codec;
 use crate::eval::{EvalOutput, evaluate};
 use crate::grid::ThetaGrid;
-use crate::learn::{JTable, LearnOutput, Policy, estimate_jtable, fixed_policy, learn, mirror_policy};
+use crate::learn::{JTable, JTableInput, LearnOutput, Policy, estimate_jtable, fixed_policy, learn, mirror_policy};
 use crate::model::{Model, WithModel};
 use crate::plan::{Deployed, Replanner, SearchInput, Tree, search};
 use crate::record::{Buffer, Level, Record, Recorder};
@@ -116,7 +116,15 @@ pub fn run<M: Model>(model: &M, scenario: &Scenario, level: Option<Level>, rec: 
     progress.stage("jtables", needed.len() as u64);
     let mut transitions = 0;
     for name in needed {
-        let table = estimate_jtable(model, &out.policies[name], &scenario.theta.prior, &theta_grid, &scenario.jtables, scenario.costs.step, seed);
+        let table = estimate_jtable(&JTableInput {
+            model,
+            policy: &out.policies[name],
+            prior: &scenario.theta.prior,
+            theta_grid: &theta_grid,
+            spec: &scenario.jtables,
+            step_cost: scenario.costs.step,
+            seed,
+        });
         transitions += table.transitions;
         out.digests.insert(format!("jtable/{name}"), codec::digest(&table));
         for cell in 0..table.cells as usize {
@@ -191,14 +199,27 @@ pub fn run<M: Model>(model: &M, scenario: &Scenario, level: Option<Level>, rec: 
                 LeafSpec::Rollout { policy, .. } => Some(&out.policies[policy]),
             };
             let make = || {
-                Deployed::new(tree, &theta_grid.mass, set.iter().map(|p| &out.jtables[p]).collect(), set.iter().map(|p| &out.policies[p]).collect(), fallback)
+                Deployed::new(
+                    tree,
+                    &theta_grid.mass,
+                    set.iter().map(|p| &out.jtables[p]).collect(),
+                    set.iter().map(|p| &out.policies[p]).collect(),
+                    fallback,
+                )
             };
             evaluate(model, row, make, spec, &bins, seed, level)
         } else {
             let tree_name = &scenario.replanners[row].tree;
             let tree = &out.trees[tree_name];
             let set = &scenario.policy_sets[&scenario.trees[tree_name].policy_set];
-            let make = || Replanner::new(tree, &theta_grid.mass, set.iter().map(|p| &out.jtables[p]).collect(), set.iter().map(|p| &out.policies[p]).collect());
+            let make = || {
+                Replanner::new(
+                    tree,
+                    &theta_grid.mass,
+                    set.iter().map(|p| &out.jtables[p]).collect(),
+                    set.iter().map(|p| &out.policies[p]).collect(),
+                )
+            };
             evaluate(model, row, make, spec, &bins, seed, level)
         };
         progress.advance(1);

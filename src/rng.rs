@@ -26,9 +26,7 @@ impl Stream {
         }
         material.extend_from_slice(&index.to_le_bytes());
         let key = blake3::derive_key(KEY_CONTEXT, &material);
-        Stream {
-            rng: ChaCha8Rng::from_seed(key),
-        }
+        Stream { rng: ChaCha8Rng::from_seed(key) }
     }
 
     /// 64 raw bits.

@@ -22,7 +22,9 @@ impl Progress for Bars {
             return;
         }
         let bar = ProgressBar::new(total).with_message(name.to_string());
-        bar.set_style(ProgressStyle::with_template("{msg:>16} [{bar:40}] {pos}/{len} {elapsed_precise}").expect("template").progress_chars("=> "));
+        bar.set_style(
+            ProgressStyle::with_template("{msg:>16} [{bar:40}] {pos}/{len} {elapsed_precise}").expect("template").progress_chars("=> "),
+        );
         *self.bar.lock().expect("progress lock") = Some(bar);
     }
     fn advance(&self, n: u64) {

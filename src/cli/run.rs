@@ -48,7 +48,13 @@ pub fn run(args: RunArgs) -> Result<()> {
     let mcap_path = dir.join("run.mcap");
     let mut mcap = match level {
         Some(level) => {
-            let meta = RunMetadata { scenario_toml: scenario.to_toml(), scenario_digest: scenario.digest(), seed: scenario.seed, profile: profile_name.clone(), level };
+            let meta = RunMetadata {
+                scenario_toml: scenario.to_toml(),
+                scenario_digest: scenario.digest(),
+                seed: scenario.seed,
+                profile: profile_name.clone(),
+                level,
+            };
             Some(McapRecorder::create(&mcap_path, &meta)?)
         }
         None => {

@@ -98,9 +98,12 @@ fn resolve<M: Model>(model: &M, tree: &Tree, path: Option<&str>) -> Result<u32> 
     let parts: Vec<&str> = path.split(',').map(str::trim).collect();
     let mut node = ROOT;
     for pair in parts.chunks(2) {
-        let action = model.actions().iter().position(|a| *a == pair[0]).ok_or_else(|| {
-            Error::Usage(format!("--path: expected an action ({}), found `{}`", model.actions().join(", "), pair[0]))
-        })? as u32;
+        let action = model
+            .actions()
+            .iter()
+            .position(|a| *a == pair[0])
+            .ok_or_else(|| Error::Usage(format!("--path: expected an action ({}), found `{}`", model.actions().join(", "), pair[0])))?
+            as u32;
         let Some(label) = pair.get(1) else {
             return Err(Error::Usage(format!("--path: `{}` needs the outcome that followed it", pair[0])));
         };
@@ -132,14 +135,16 @@ fn collect(tree: &Tree, node: u32, depth: u32, top: Option<usize>, out: &mut Vec
 }
 
 fn describe<M: Model>(model: &M, tree: &Tree, node: u32, belief: &[f64], grid: &ThetaGrid, leaf: Option<Value>) -> Value {
-    let path: Vec<String> = tree.path(node).iter().map(|(u, o)| format!("{},{}", model.actions()[*u as usize], outcome_label(model, *o))).collect();
+    let path: Vec<String> =
+        tree.path(node).iter().map(|(u, o)| format!("{},{}", model.actions()[*u as usize], outcome_label(model, *o))).collect();
     let actions: Vec<Value> = (0..tree.actions)
         .map(|u| {
             let e = tree.edge(node, u);
             json!({ "action": model.actions()[u as usize], "n": tree.edge_n[e], "q": tree.edge_q[e], "children": tree.children[e].len() })
         })
         .collect();
-    let posterior: Vec<Value> = belief.iter().enumerate().map(|(i, p)| json!({ "low": grid.edges[i], "high": grid.edges[i + 1], "p": p })).collect();
+    let posterior: Vec<Value> =
+        belief.iter().enumerate().map(|(i, p)| json!({ "low": grid.edges[i], "high": grid.edges[i + 1], "p": p })).collect();
     json!({
         "id": node,
         "parent": (node != ROOT).then(|| tree.parent[node as usize]),
@@ -161,16 +166,41 @@ fn text(name: &str, nodes: &[Value]) -> String {
     for n in nodes {
         let indent = "  ".repeat(n["depth"].as_u64().unwrap_or(0) as usize);
         let path = n["path"].as_str().filter(|p| !p.is_empty()).unwrap_or("(root)");
-        let _ = writeln!(s, "{indent}node {} [{}] state {} N={} arrivals={} greedy={}", n["id"], path, n["state"].as_str().unwrap_or(""), n["n"], n["arrivals"], n["greedy"]);
+        let _ = writeln!(
+            s,
+            "{indent}node {} [{}] state {} N={} arrivals={} greedy={}",
+            n["id"],
+            path,
+            n["state"].as_str().unwrap_or(""),
+            n["n"],
+            n["arrivals"],
+            n["greedy"]
+        );
         for a in n["actions"].as_array().into_iter().flatten() {
             if a["n"].as_u64() > Some(0) {
-                let _ = writeln!(s, "{indent}    {:<12} n={:<8} Q={:.4}", a["action"].as_str().unwrap_or(""), a["n"], a["q"].as_f64().unwrap_or(0.0));
+                let _ = writeln!(
+                    s,
+                    "{indent}    {:<12} n={:<8} Q={:.4}",
+                    a["action"].as_str().unwrap_or(""),
+                    a["n"],
+                    a["q"].as_f64().unwrap_or(0.0)
+                );
             }
         }
-        let post: Vec<String> = n["posterior"].as_array().into_iter().flatten().map(|c| format!("[{}, {}): {:.4}", c["low"], c["high"], c["p"].as_f64().unwrap_or(0.0))).collect();
+        let post: Vec<String> = n["posterior"]
+            .as_array()
+            .into_iter()
+            .flatten()
+            .map(|c| format!("[{}, {}): {:.4}", c["low"], c["high"], c["p"].as_f64().unwrap_or(0.0)))
+            .collect();
         let _ = writeln!(s, "{indent}    posterior {}", post.join("  "));
         if let Some(leaf) = n["leaf"].as_object() {
-            let _ = writeln!(s, "{indent}    leaf picks {} (expected J {:.4})", leaf["policy"].as_str().unwrap_or(""), leaf["value"].as_f64().unwrap_or(0.0));
+            let _ = writeln!(
+                s,
+                "{indent}    leaf picks {} (expected J {:.4})",
+                leaf["policy"].as_str().unwrap_or(""),
+                leaf["value"].as_f64().unwrap_or(0.0)
+            );
         }
     }
     s

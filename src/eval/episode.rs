@@ -37,7 +37,15 @@ pub struct EvalOutput {
 /// Episodes per parallel job: large enough to amortise, small enough to balance two cores.
 const CHUNK: u32 = 64;
 
-fn run_episode<M: Model, C: Controller>(model: &M, ctl: &mut C, row: &str, spec: &EvalSpec, seed: u64, k: u32, rec: &mut Buffer) -> EpisodeResult {
+fn run_episode<M: Model, C: Controller>(
+    model: &M,
+    ctl: &mut C,
+    row: &str,
+    spec: &EvalSpec,
+    seed: u64,
+    k: u32,
+    rec: &mut Buffer,
+) -> EpisodeResult {
     let mut theta_rng = Stream::derive(seed, "eval", "theta", u64::from(k));
     let theta = grid::sample(&spec.theta, &mut theta_rng);
     let mut rng = Stream::derive(seed, "eval", row, u64::from(k));

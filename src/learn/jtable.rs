@@ -33,18 +33,22 @@ impl JTable {
     }
 }
 
-/// One cell's row of J for `policy`: (values, visits, transitions). Pure in its inputs; the
-/// stream of episode k is (seed, "jtable", policy, cell·2³² + k).
-pub fn estimate_cell<M: Model>(
-    model: &M,
-    policy: &Policy,
-    prior: &Prior,
-    theta_grid: &ThetaGrid,
-    cell: usize,
-    spec: &JTableSpec,
-    fallback: f64,
-    seed: u64,
-) -> (Vec<f64>, Vec<u32>, u64) {
+/// What a J table is estimated from.
+pub struct JTableInput<'a, M: Model> {
+    pub model: &'a M,
+    pub policy: &'a Policy,
+    pub prior: &'a Prior,
+    pub theta_grid: &'a ThetaGrid,
+    pub spec: &'a JTableSpec,
+    /// The scenario's step cost (sets the fallback).
+    pub step_cost: f64,
+    pub seed: u64,
+}
+
+/// One cell's row of J: (values, visits, transitions). Pure in its inputs; the stream of
+/// episode k is (seed, "jtable", policy, cell·2³² + k).
+fn estimate_cell<M: Model>(input: &JTableInput<'_, M>, cell: usize, fallback: f64) -> (Vec<f64>, Vec<u32>, u64) {
+    let JTableInput { model, policy, prior, theta_grid, spec, seed, .. } = *input;
     let states = model.num_states() as usize;
     let mut sum = vec![0.0f64; states];
     let mut visits = vec![0u32; states];
@@ -78,18 +82,15 @@ pub fn estimate_cell<M: Model>(
     (value, visits, transitions)
 }
 
-/// J for `policy` on every cell, cells in parallel, merged in cell order.
-pub fn estimate_jtable<M: Model>(model: &M, policy: &Policy, prior: &Prior, theta_grid: &ThetaGrid, spec: &JTableSpec, step_cost: f64, seed: u64) -> JTable {
+/// J for the input's policy on every cell, cells in parallel, merged in cell order.
+pub fn estimate_jtable<M: Model>(input: &JTableInput<'_, M>) -> JTable {
     use rayon::prelude::*;
-    let fallback = f64::from(spec.step_cap) * step_cost;
-    let rows: Vec<_> = (0..theta_grid.cells())
-        .into_par_iter()
-        .map(|cell| estimate_cell(model, policy, prior, theta_grid, cell, spec, fallback, seed))
-        .collect();
+    let fallback = f64::from(input.spec.step_cap) * input.step_cost;
+    let rows: Vec<_> = (0..input.theta_grid.cells()).into_par_iter().map(|cell| estimate_cell(input, cell, fallback)).collect();
     let mut table = JTable {
-        policy: policy.name.clone(),
-        cells: theta_grid.cells() as u32,
-        states: model.num_states(),
+        policy: input.policy.name.clone(),
+        cells: input.theta_grid.cells() as u32,
+        states: input.model.num_states(),
         value: Vec::new(),
         visits: Vec::new(),
         fallback,

@@ -5,7 +5,7 @@ mod jtable;
 mod policy;
 mod robust_q;
 
-pub use jtable::{JTable, estimate_jtable};
+pub use jtable::{JTable, JTableInput, estimate_jtable};
 pub use policy::{Controller, Policy, PolicySource, fixed_policy, greedy_actions, mirror_policy};
 pub use robust_q::{LearnOutput, QTable, learn};
 

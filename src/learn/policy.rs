@@ -35,16 +35,9 @@ pub fn greedy_actions(q: &QTable) -> Vec<u32> {
 
 /// A hand-written policy; the scenario check made sure every name is an action.
 pub fn fixed_policy<M: Model>(model: &M, name: &str, spec: &FixedPolicySpec) -> Policy {
-    let actions = spec
-        .actions
-        .iter()
-        .map(|a| model.actions().iter().position(|n| n == a).expect("checked against the model") as u32)
-        .collect();
-    Policy {
-        name: name.to_string(),
-        source: PolicySource::Fixed,
-        actions,
-    }
+    let actions =
+        spec.actions.iter().map(|a| model.actions().iter().position(|n| n == a).expect("checked against the model") as u32).collect();
+    Policy { name: name.to_string(), source: PolicySource::Fixed, actions }
 }
 
 /// The mirror image: in mirrored state s it does the mirror of what `of` does in mirror(s).
@@ -55,11 +48,7 @@ pub fn mirror_policy<M: Model>(model: &M, name: &str, of: &Policy) -> Policy {
             model.mirror_action(of.act(ms)).expect("checked: model has a mirror map")
         })
         .collect();
-    Policy {
-        name: name.to_string(),
-        source: PolicySource::Mirror { of: of.name.clone() },
-        actions,
-    }
+    Policy { name: name.to_string(), source: PolicySource::Mirror { of: of.name.clone() }, actions }
 }
 
 /// Anything that picks actions in an episode: stationary policies, deployed trees, replanners.

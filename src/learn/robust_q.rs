@@ -96,7 +96,10 @@ pub fn learn<M: Model>(model: &M, name: &str, spec: &LearnerSpec, seed: u64, rec
             outcome = tr.outcome;
             if rec.wants(Level::Full) {
                 let state = serde_json::to_value(&tr.next).unwrap_or_default();
-                rec.push(&transition_topic, Record::Transition(TransitionRecord { episode, t, theta, s, action: u, next, cost: tr.cost, state }));
+                rec.push(
+                    &transition_topic,
+                    Record::Transition(TransitionRecord { episode, t, theta, s, action: u, next, cost: tr.cost, state }),
+                );
             }
             if tr.outcome != Outcome::Running {
                 break;
@@ -106,7 +109,15 @@ pub fn learn<M: Model>(model: &M, name: &str, spec: &LearnerSpec, seed: u64, rec
         if rec.wants(Level::Episodes) {
             rec.push(
                 &episode_topic,
-                Record::Episode(EpisodeRecord { episode, theta, steps, cost, outcome: outcome.name().to_string(), switched_to: None, switch_step: None }),
+                Record::Episode(EpisodeRecord {
+                    episode,
+                    theta,
+                    steps,
+                    cost,
+                    outcome: outcome.name().to_string(),
+                    switched_to: None,
+                    switch_step: None,
+                }),
             );
         }
     }

@@ -40,8 +40,8 @@ pub fn read_run(path: &Path) -> Result<RunLog> {
     }
     for message in mcap::MessageStream::new(&bytes).map_err(|e| bad(path, 0, "an MCAP file", e))? {
         let message = message.map_err(|e| bad(path, 0, "a readable MCAP message", e))?;
-        let value: serde_json::Value = serde_json::from_slice(&message.data)
-            .map_err(|e| bad(path, 0, &format!("JSON on channel {}", message.channel.topic), e))?;
+        let value: serde_json::Value =
+            serde_json::from_slice(&message.data).map_err(|e| bad(path, 0, &format!("JSON on channel {}", message.channel.topic), e))?;
         log.topics.entry(message.channel.topic.clone()).or_default().push(value);
     }
     Ok(log)
@@ -64,7 +64,10 @@ impl RunLog {
         let scenario = scenario.clone();
         move |name: &str| {
             let spec = scenario.trees.get(name).ok_or_else(|| {
-                Error::Usage(format!("no tree `{name}` in this run (it has: {})", scenario.trees.keys().cloned().collect::<Vec<_>>().join(", ")))
+                Error::Usage(format!(
+                    "no tree `{name}` in this run (it has: {})",
+                    scenario.trees.keys().cloned().collect::<Vec<_>>().join(", ")
+                ))
             })?;
             let topic = format!("/plan/{name}/node");
             let nodes = self.messages(&topic);
@@ -123,7 +126,15 @@ impl RunLog {
         if rows.is_empty() {
             return Err(Error::Usage(format!("the run has no {topic} records")));
         }
-        let mut table = crate::learn::JTable { policy: policy.to_string(), cells: rows.len() as u32, states: 0, value: Vec::new(), visits: Vec::new(), fallback: f64::NAN, transitions: 0 };
+        let mut table = crate::learn::JTable {
+            policy: policy.to_string(),
+            cells: rows.len() as u32,
+            states: 0,
+            value: Vec::new(),
+            visits: Vec::new(),
+            fallback: f64::NAN,
+            transitions: 0,
+        };
         for row in rows {
             let value: Vec<f64> = field(row, "value", &topic)?;
             let visits: Vec<u32> = field(row, "visits", &topic)?;

@@ -136,10 +136,10 @@ impl Recorder for McapRecorder {
     }
 
     fn boundary(&mut self) {
-        if self.error.is_none() {
-            if let Err(e) = self.writer.as_mut().expect("open until finish").flush() {
-                self.error = Some(e.to_string());
-            }
+        if self.error.is_none()
+            && let Err(e) = self.writer.as_mut().expect("open until finish").flush()
+        {
+            self.error = Some(e.to_string());
         }
     }
 }

@@ -6,5 +6,5 @@ mod mcap_sink;
 mod schemas;
 
 pub use mcap_read::{RunLog, read_run};
-pub use mcap_sink::{McapRecorder, RunMetadata, NullRecorder};
+pub use mcap_sink::{McapRecorder, NullRecorder, RunMetadata};
 pub use schemas::schema_for;

@@ -24,12 +24,7 @@ pub struct Chain {
 
 impl Chain {
     pub fn new(length: u32, crawl_success: f64, probe_cost: f64, costs: &Costs) -> Chain {
-        Chain {
-            length,
-            crawl_success,
-            probe_cost,
-            costs: costs.clone(),
-        }
+        Chain { length, crawl_success, probe_cost, costs: costs.clone() }
     }
 
     fn advance(&self, cell: u32, cost: f64) -> Transition<ChainState> {

@@ -116,11 +116,9 @@ pub trait WithModel {
 pub fn with_model<J: WithModel>(scenario: &Scenario, job: J) -> J::Output {
     match &scenario.model {
         ModelSpec::Tiger { listen_accuracy } => job.call(&Tiger::new(*listen_accuracy, &scenario.costs)),
-        ModelSpec::Chain {
-            length,
-            crawl_success,
-            probe_cost,
-        } => job.call(&Chain::new(*length, *crawl_success, *probe_cost, &scenario.costs)),
+        ModelSpec::Chain { length, crawl_success, probe_cost } => {
+            job.call(&Chain::new(*length, *crawl_success, *probe_cost, &scenario.costs))
+        }
     }
 }
 
@@ -172,10 +170,10 @@ impl WithModel for CheckPolicies<'_> {
                 }
             }
         }
-        if let Some((name, _)) = self.0.mirrors.iter().next() {
-            if model.mirror_action(0).is_none() {
-                return Err(Invalid::at(&format!("mirrors.{name}"), "a model with a mirror map", "a model without one"));
-            }
+        if let Some((name, _)) = self.0.mirrors.iter().next()
+            && model.mirror_action(0).is_none()
+        {
+            return Err(Invalid::at(&format!("mirrors.{name}"), "a model with a mirror map", "a model without one"));
         }
         Ok(())
     }

@@ -21,10 +21,7 @@ pub struct Tiger {
 
 impl Tiger {
     pub fn new(listen_accuracy: f64, costs: &Costs) -> Tiger {
-        Tiger {
-            listen_accuracy,
-            costs: costs.clone(),
-        }
+        Tiger { listen_accuracy, costs: costs.clone() }
     }
 }
 

@@ -29,7 +29,13 @@ pub struct Deployed<'a> {
 }
 
 impl<'a> Deployed<'a> {
-    pub fn new(tree: &'a Tree, prior: &'a [f64], jtables: Vec<&'a JTable>, policies: Vec<&'a Policy>, fallback: Option<&'a Policy>) -> Deployed<'a> {
+    pub fn new(
+        tree: &'a Tree,
+        prior: &'a [f64],
+        jtables: Vec<&'a JTable>,
+        policies: Vec<&'a Policy>,
+        fallback: Option<&'a Policy>,
+    ) -> Deployed<'a> {
         Deployed { tree, prior, jtables, policies, fallback, node: Some(ROOT), belief: None, follow: None, t: 0, switch: None }
     }
 

@@ -133,12 +133,10 @@ impl Tree {
     /// if no action was tried.
     pub fn greedy(&self, node: u32) -> Option<u32> {
         let e = self.edge(node, 0);
-        (0..self.actions)
-            .filter(|u| self.edge_n[e + *u as usize] > 0)
-            .fold(None, |best: Option<u32>, u| match best {
-                Some(b) if self.edge_q[e + b as usize] <= self.edge_q[e + u as usize] => Some(b),
-                _ => Some(u),
-            })
+        (0..self.actions).filter(|u| self.edge_n[e + *u as usize] > 0).fold(None, |best: Option<u32>, u| match best {
+            Some(b) if self.edge_q[e + b as usize] <= self.edge_q[e + u as usize] => Some(b),
+            _ => Some(u),
+        })
     }
 
     /// The path from the root to `node` as (action, outcome) pairs.

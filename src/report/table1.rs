@@ -13,7 +13,10 @@ fn rate(t: &Tally, k: u32) -> String {
 /// steps of the successes, mean cost ± standard error.
 pub fn table1(rows: &[(String, Tally)], step_cap: u32) -> String {
     let mut md = String::new();
-    let _ = writeln!(md, "| policy | episodes | success % [95% CI] | outside % [95% CI] | {step_cap}-step-over % [95% CI] | mean steps (successes) | mean cost ± se |");
+    let _ = writeln!(
+        md,
+        "| policy | episodes | success % [95% CI] | outside % [95% CI] | {step_cap}-step-over % [95% CI] | mean steps (successes) | mean cost ± se |"
+    );
     let _ = writeln!(md, "| --- | ---: | ---: | ---: | ---: | ---: | ---: |");
     for (name, t) in rows {
         let _ = writeln!(

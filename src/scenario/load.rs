@@ -31,19 +31,11 @@ pub fn load_str(text: &str, file: &str, profile: Option<&str>, check: &ModelChec
     let profiles = merged.remove(PROFILES_KEY);
     let mut overridden: Vec<Vec<String>> = Vec::new();
     if let Some(name) = profile {
-        let table = profiles
-            .as_ref()
-            .and_then(|p| p.as_table())
-            .and_then(|p| p.get(name))
-            .and_then(Value::as_table)
-            .ok_or_else(|| {
-                let known = profiles
-                    .as_ref()
-                    .and_then(|p| p.as_table())
-                    .map(|p| p.keys().cloned().collect::<Vec<_>>().join(", "))
-                    .unwrap_or_default();
-                Error::Usage(format!("{file}: no profile `{name}` (the file has: {known})"))
-            })?;
+        let table = profiles.as_ref().and_then(|p| p.as_table()).and_then(|p| p.get(name)).and_then(Value::as_table).ok_or_else(|| {
+            let known =
+                profiles.as_ref().and_then(|p| p.as_table()).map(|p| p.keys().cloned().collect::<Vec<_>>().join(", ")).unwrap_or_default();
+            Error::Usage(format!("{file}: no profile `{name}` (the file has: {known})"))
+        })?;
         let mut path = vec![PROFILES_KEY.to_string(), name.to_string()];
         overlay(&mut merged, table, &mut path, &mut overridden).map_err(|bad| bad.locate(file, &index))?;
     }
@@ -54,9 +46,8 @@ pub fn load_str(text: &str, file: &str, profile: Option<&str>, check: &ModelChec
             let mut scratch = base.clone();
             scratch.remove(PROFILES_KEY);
             let mut path = vec![PROFILES_KEY.to_string(), name.clone()];
-            let table = table.as_table().ok_or_else(|| {
-                Invalid::new(path.clone(), "a table of overrides", "a plain value").locate(file, &index)
-            })?;
+            let table =
+                table.as_table().ok_or_else(|| Invalid::new(path.clone(), "a table of overrides", "a plain value").locate(file, &index))?;
             overlay(&mut scratch, table, &mut path, &mut Vec::new()).map_err(|bad| bad.locate(file, &index))?;
         }
     }
@@ -140,13 +131,6 @@ impl Invalid {
     fn locate(self, file: &str, index: &SpanIndex<'_>) -> Error {
         let offset = index.span_of(&self.path).map_or(0, |s| s.start);
         let (line, column) = index.line_column(offset);
-        Error::Scenario {
-            file: file.to_string(),
-            line,
-            column,
-            field: self.path.join("."),
-            expected: self.expected,
-            found: self.found,
-        }
+        Error::Scenario { file: file.to_string(), line, column, field: self.path.join("."), expected: self.expected, found: self.found }
     }
 }

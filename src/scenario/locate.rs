@@ -2,8 +2,8 @@
 //! this so every message points at the line a user has to change.
 
 use std::ops::Range;
-use toml::de::{DeTable, DeValue};
 use toml::Spanned;
+use toml::de::{DeTable, DeValue};
 
 /// A parsed document that keeps the byte span of every key and value.
 pub struct SpanIndex<'i> {
@@ -13,10 +13,7 @@ pub struct SpanIndex<'i> {
 
 impl<'i> SpanIndex<'i> {
     pub fn new(text: &'i str) -> SpanIndex<'i> {
-        SpanIndex {
-            text,
-            root: DeTable::parse(text).ok(),
-        }
+        SpanIndex { text, root: DeTable::parse(text).ok() }
     }
 
     /// The span of the value at `path` (table keys and array indices), or of the deepest
@@ -77,9 +74,9 @@ fn descend_table(table: &DeTable<'_>, span: &Range<usize>, path: &mut Vec<String
 
 fn value_contains(value: &DeValue<'_>, span: &Range<usize>) -> bool {
     match value {
-        DeValue::Table(t) => t
-            .iter()
-            .any(|(k, v)| contains(&k.span(), span) || contains(&v.span(), span) || value_contains(v.get_ref(), span)),
+        DeValue::Table(t) => {
+            t.iter().any(|(k, v)| contains(&k.span(), span) || contains(&v.span(), span) || value_contains(v.get_ref(), span))
+        }
         DeValue::Array(a) => a.iter().any(|v| contains(&v.span(), span) || value_contains(v.get_ref(), span)),
         _ => false,
     }

@@ -226,11 +226,6 @@ pub struct EvalSpec {
 impl Scenario {
     /// Every policy name, in a fixed order: learners, fixed policies, mirrors.
     pub fn policy_names(&self) -> Vec<&str> {
-        self.learners
-            .keys()
-            .chain(self.fixed_policies.keys())
-            .chain(self.mirrors.keys())
-            .map(String::as_str)
-            .collect()
+        self.learners.keys().chain(self.fixed_policies.keys()).chain(self.mirrors.keys()).map(String::as_str).collect()
     }
 }

@@ -14,11 +14,7 @@ pub struct Invalid {
 
 impl Invalid {
     pub fn new(path: Vec<String>, expected: impl Into<String>, found: impl Into<String>) -> Invalid {
-        Invalid {
-            path,
-            expected: expected.into(),
-            found: found.into(),
-        }
+        Invalid { path, expected: expected.into(), found: found.into() }
     }
 
     /// Convenience for a path written as `"a.b.c"`.
@@ -56,12 +52,8 @@ pub fn increasing(path: &str, edges: &[f64], min_len: usize) -> Check {
         return Err(Invalid::at(path, format!("at least {min_len} bin edges"), format!("{} edges", edges.len())));
     }
     for (i, pair) in edges.windows(2).enumerate() {
-        if !(pair[0] < pair[1]) || !pair[0].is_finite() || !pair[1].is_finite() {
-            return Err(Invalid::at(
-                &format!("{path}.{}", i + 1),
-                format!("an edge greater than {}", pair[0]),
-                pair[1].to_string(),
-            ));
+        if !(pair[0].is_finite() && pair[1].is_finite() && pair[0] < pair[1]) {
+            return Err(Invalid::at(&format!("{path}.{}", i + 1), format!("an edge greater than {}", pair[0]), pair[1].to_string()));
         }
     }
     Ok(())
@@ -71,7 +63,7 @@ fn prior(path: &str, prior: &Prior) -> Check {
     match prior {
         Prior::Uniform { low, high } => {
             finite(&format!("{path}.low"), *low)?;
-            if !(low < high) || !high.is_finite() {
+            if !(high.is_finite() && low < high) {
                 return Err(Invalid::at(&format!("{path}.high"), format!("a number greater than low = {low}"), high.to_string()));
             }
         }
@@ -87,7 +79,7 @@ fn prior(path: &str, prior: &Prior) -> Check {
                 ));
             }
             for (i, w) in weights.iter().enumerate() {
-                if !(*w >= 0.0) || !w.is_finite() {
+                if !(w.is_finite() && *w >= 0.0) {
                     return Err(Invalid::at(&format!("{path}.weights.{i}"), "a non-negative weight", w.to_string()));
                 }
             }
@@ -178,10 +170,10 @@ pub fn validate(s: &Scenario) -> Check {
         known(&format!("{p}.policy_set"), &t.policy_set, "policy set", &sets)?;
         positive(&format!("{p}.depth"), t.depth)?;
         positive(&format!("{p}.simulations"), t.simulations)?;
-        if !(t.uct_c >= 0.0) || !t.uct_c.is_finite() {
+        if !(t.uct_c.is_finite() && t.uct_c >= 0.0) {
             return Err(Invalid::at(&format!("{p}.uct_c"), "a non-negative constant", t.uct_c.to_string()));
         }
-        if !(t.dirichlet_e > 0.0) || !t.dirichlet_e.is_finite() {
+        if !(t.dirichlet_e.is_finite() && t.dirichlet_e > 0.0) {
             return Err(Invalid::at(&format!("{p}.dirichlet_e"), "a positive Dirichlet weight", t.dirichlet_e.to_string()));
         }
         if let LeafSpec::Rollout { policy, step_cap } = &t.leaf {

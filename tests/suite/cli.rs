@@ -42,7 +42,8 @@ fn run_writes_the_run_directory_without_part_files() {
     for file in ["run.mcap", "digests.json", "table1.md", "timings.md"] {
         assert!(dir.join(file).is_file(), "{file}");
     }
-    let leftovers: Vec<_> = std::fs::read_dir(&dir).unwrap().filter_map(|e| e.ok()).filter(|e| e.file_name().to_string_lossy().ends_with(".part")).collect();
+    let leftovers: Vec<_> =
+        std::fs::read_dir(&dir).unwrap().filter_map(|e| e.ok()).filter(|e| e.file_name().to_string_lossy().ends_with(".part")).collect();
     assert!(leftovers.is_empty());
 }
 
@@ -80,7 +81,8 @@ fn tree_json_shows_visits_q_and_a_posterior_that_sums_to_one() {
     }
     // After hearing the tiger on the left, the posterior leans left (cell 0) and the leaf opens
     // the right door: open-right and listen-then-open tie there, and the first policy of M wins.
-    let (code, out, _) = tenon(&["tree", run.to_str().unwrap(), "--tree", "tree-d3", "--path", "listen,heard-left", "--depth", "0", "--format", "json"]);
+    let (code, out, _) =
+        tenon(&["tree", run.to_str().unwrap(), "--tree", "tree-d3", "--path", "listen,heard-left", "--depth", "0", "--format", "json"]);
     assert_eq!(code, 0);
     let node = &serde_json::from_str::<Value>(&out).unwrap()["nodes"][0];
     let p_left = node["posterior"][0]["p"].as_f64().unwrap();

@@ -1,6 +1,9 @@
 //! The algorithms against ground truth on the two exact domains. The exact solvers here are
 //! written from the domains' definitions, independently of `tenon::model`.
 
+// Index loops read like the equations they implement.
+#![allow(clippy::needless_range_loop)]
+
 use super::common::{run, scenario};
 use tenon::plan::{ROOT, Tree};
 
@@ -236,7 +239,8 @@ fn chain_tree_matches_exact_values_and_beats_the_robust_policy() {
     }
     let out = run(&s_ci);
     let set = &s_ci.policy_sets["M"];
-    let js: Vec<Vec<Vec<f64>>> = set.iter().map(|p| (0..3).map(|t| chain_j(&out.policies[p].actions, t, s_ci.jtables.step_cap)).collect()).collect();
+    let js: Vec<Vec<Vec<f64>>> =
+        set.iter().map(|p| (0..3).map(|t| chain_j(&out.policies[p].actions, t, s_ci.jtables.step_cap)).collect()).collect();
     let prior = [1.0 / 3.0; 3];
     for (name, depth) in [("tree-d2", 2), ("tree-d3", 3)] {
         let exact = chain_q(&prior, 0, 0, depth, &js);
@@ -255,7 +259,12 @@ fn chain_tree_matches_exact_values_and_beats_the_robust_policy() {
     assert!((robust.mean_cost - exact_robust).abs() < 4.0 * robust.cost_se + 1e-9, "robust {} exact {exact_robust}", robust.mean_cost);
     for row in ["tree-d2", "tree-d3"] {
         let planned = tally(row);
-        assert!(planned.mean_cost + 4.0 * (planned.cost_se + robust.cost_se) < robust.mean_cost, "{row} {} vs robust {}", planned.mean_cost, robust.mean_cost);
+        assert!(
+            planned.mean_cost + 4.0 * (planned.cost_se + robust.cost_se) < robust.mean_cost,
+            "{row} {} vs robust {}",
+            planned.mean_cost,
+            robust.mean_cost
+        );
         assert!(planned.mean_cost >= bayes - 4.0 * planned.cost_se - 1e-9, "{row} cannot beat the Bayes value");
     }
 }
