@@ -57,6 +57,14 @@ pub fn main() -> ExitCode {
     }
 }
 
+/// The text of the named scenario file, or of the embedded default.
+fn scenario_text(path: Option<&std::path::Path>) -> crate::Result<String> {
+    match path {
+        Some(p) => std::fs::read_to_string(p).map_err(|e| crate::Error::io(p, e)),
+        None => Ok(DEFAULT_SCENARIO.to_string()),
+    }
+}
+
 /// Loads the named scenario file, or the embedded default.
 fn load(path: Option<&std::path::Path>, profile: Option<&str>) -> crate::Result<crate::Scenario> {
     match path {

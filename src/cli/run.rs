@@ -5,6 +5,7 @@ use crate::error::{Error, Result};
 use crate::log::{McapRecorder, NullRecorder, RunMetadata};
 use crate::record::{Level, Recorder};
 use crate::report::{table1, timings_md, write_run_dir};
+use crate::scenario::declared_profiles;
 use clap::Args;
 use std::path::PathBuf;
 
@@ -27,8 +28,8 @@ pub struct RunArgs {
 }
 
 pub fn run(args: RunArgs) -> Result<()> {
-    let probe = super::load(args.scenario.as_deref(), None)?;
-    let profile = args.profile.clone().or_else(|| probe.profiles.contains_key("quick").then(|| "quick".to_string()));
+    let text = super::scenario_text(args.scenario.as_deref())?;
+    let profile = args.profile.clone().or_else(|| declared_profiles(&text).contains(&"quick".to_string()).then(|| "quick".to_string()));
     let scenario = super::load(args.scenario.as_deref(), profile.as_deref())?;
     let profile_name = profile.unwrap_or_else(|| "base".into());
     let level = match args.log.as_str() {
@@ -62,6 +63,7 @@ pub fn run(args: RunArgs) -> Result<()> {
             None
         }
     };
+    let clock = std::time::Instant::now();
     let bars = Bars::new();
     let out = pool.install(|| {
         let rec: &mut dyn Recorder = match &mut mcap {
@@ -73,6 +75,12 @@ pub fn run(args: RunArgs) -> Result<()> {
     if let Some(m) = mcap {
         m.finish()?;
     }
+    let mut out = out;
+    out.timings.push(crate::pipeline::StageTiming {
+        stage: "total (stages + log)".into(),
+        wall_s: clock.elapsed().as_secs_f64(),
+        transitions: out.timings.iter().map(|t| t.transitions).sum(),
+    });
     write_run_dir(&dir, &out, scenario.evaluation.step_cap, threads)?;
     let rows: Vec<_> = out.evals.iter().map(|e| (e.row.clone(), e.tally.clone())).collect();
     println!("{} ({} profile, seed {}) -> {}\n", scenario.name, profile_name, scenario.seed, dir.display());

@@ -24,7 +24,7 @@ pub enum Format {
 pub struct TreeArgs {
     /// A run.mcap, or the run directory holding it.
     run: PathBuf,
-    /// Which tree; default: the first in the scenario.
+    /// Which tree; default: the first tree in the evaluation's rows.
     #[arg(long)]
     tree: Option<String>,
     /// Node path from the root: action,outcome,action,outcome,…
@@ -60,7 +60,16 @@ impl WithModel for View<'_> {
     fn call<M: Model>(self, model: &M) -> Result<String> {
         let name = match &self.args.tree {
             Some(n) => n.clone(),
-            None => self.scenario.trees.keys().next().cloned().ok_or_else(|| Error::Usage("the run has no trees".into()))?,
+            // The first tree Table 1 evaluates, else the first by name.
+            None => self
+                .scenario
+                .evaluation
+                .policies
+                .iter()
+                .find(|p| self.scenario.trees.contains_key(*p))
+                .or_else(|| self.scenario.trees.keys().next())
+                .cloned()
+                .ok_or_else(|| Error::Usage("the run has no trees".into()))?,
         };
         let tree = self.log.tree(self.scenario, model.num_states())(&name)?;
         let spec = &self.scenario.trees[&name];
@@ -218,7 +227,8 @@ fn dot(name: &str, nodes: &[Value]) -> String {
             .map(|a| format!("{} n={} Q={:.3}", a["action"].as_str().unwrap_or(""), a["n"], a["q"].as_f64().unwrap_or(0.0)))
             .collect();
         let leaf = n["leaf"].as_object().map(|l| format!("\\nleaf: {}", l["policy"].as_str().unwrap_or(""))).unwrap_or_default();
-        let _ = writeln!(s, "  n{} [label=\"{} N={}\\n{}{}\"];", n["id"], n["state"].as_str().unwrap_or(""), n["n"], q.join("\\n"), leaf);
+        let count = if n["n"].as_u64() > Some(0) { format!("N={}", n["n"]) } else { format!("arrivals={}", n["arrivals"]) };
+        let _ = writeln!(s, "  n{} [label=\"{} {count}\\n{}{}\"];", n["id"], n["state"].as_str().unwrap_or(""), q.join("\\n"), leaf);
         if let Some(parent) = n["parent"].as_u64().filter(|p| ids.contains(p)) {
             let _ = writeln!(s, "  n{parent} -> n{} [label=\"{}\"];", n["id"], n["via"].as_str().unwrap_or(""));
         }

@@ -21,6 +21,14 @@ pub fn load_file(path: &Path, profile: Option<&str>, check: &ModelCheck) -> Resu
 /// caller so this module stays upstream of `model`.
 pub type ModelCheck = dyn Fn(&Scenario) -> Result<(), Invalid>;
 
+/// The profile names a scenario text declares (empty if it does not parse).
+pub fn declared_profiles(text: &str) -> Vec<String> {
+    toml::from_str::<Table>(text)
+        .ok()
+        .and_then(|t| t.get(PROFILES_KEY).and_then(Value::as_table).map(|p| p.keys().cloned().collect()))
+        .unwrap_or_default()
+}
+
 /// Like [`load_file`] for text already in memory; `file` labels error messages.
 pub fn load_str(text: &str, file: &str, profile: Option<&str>, check: &ModelCheck) -> Result<Scenario> {
     let index = SpanIndex::new(text);

@@ -5,7 +5,7 @@ mod locate;
 mod types;
 mod validate;
 
-pub use load::{ModelCheck, PROFILES_KEY, load_file, load_str};
+pub use load::{ModelCheck, PROFILES_KEY, declared_profiles, load_file, load_str};
 pub use locate::line_column;
 pub use types::*;
 pub use validate::{Invalid, increasing};

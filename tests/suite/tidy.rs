@@ -75,7 +75,7 @@ fn no_hash_order_os_randomness_or_clock_in_results() {
             }
         }
         // Wall-clock time is for the timings table only.
-        if text.contains("Instant::now") && module != "pipeline" {
+        if text.contains("Instant::now") && module != "pipeline" && module != "cli" {
             problems.push(format!("{}: Instant::now outside the stage timer", file.display()));
         }
     }
