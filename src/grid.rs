@@ -74,11 +74,20 @@ pub fn sample_in_cell(prior: &Prior, grid: &ThetaGrid, cell: usize, rng: &mut St
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct StateGrid {
     pub axes: Vec<Vec<f64>>,
+    /// Axes whose bins reverse under the mirror map.
+    pub mirrored: Vec<bool>,
 }
 
 impl StateGrid {
     pub fn new(spec: &StateGridSpec) -> StateGrid {
-        StateGrid { axes: spec.axes.iter().map(|a| a.edges.clone()).collect() }
+        StateGrid { axes: spec.axes.iter().map(|a| a.edges.clone()).collect(), mirrored: spec.axes.iter().map(|a| a.mirror).collect() }
+    }
+
+    /// The mirror image of a flat index: bin b of a mirrored axis with n bins becomes n − 1 − b.
+    pub fn mirror(&self, flat: u32) -> u32 {
+        let bins = self.decode(flat);
+        let shape = self.shape();
+        bins.iter().zip(&shape).zip(&self.mirrored).fold(0u32, |acc, ((b, n), m)| acc * n + if *m { n - 1 - b } else { *b })
     }
 
     /// Bins per axis.
@@ -149,7 +158,7 @@ mod tests {
 
     #[test]
     fn state_grid_encode_decode_round_trip() {
-        let grid = StateGrid { axes: vec![vec![0.0, 1.0], vec![-1.0], vec![0.5, 1.5, 2.5]] };
+        let grid = StateGrid { axes: vec![vec![0.0, 1.0], vec![-1.0], vec![0.5, 1.5, 2.5]], mirrored: vec![true, false, true] };
         assert_eq!(grid.shape(), vec![3, 2, 4]);
         assert_eq!(grid.len(), 24);
         for flat in 0..grid.len() {
@@ -157,6 +166,9 @@ mod tests {
             let point: Vec<f64> =
                 bins.iter().zip(&grid.axes).map(|(b, edges)| if *b == 0 { edges[0] - 1.0 } else { edges[*b as usize - 1] }).collect();
             assert_eq!(grid.encode(&point), flat, "{bins:?}");
+            assert_eq!(grid.mirror(grid.mirror(flat)), flat, "the mirror is an involution");
         }
+        // (0, 1, 3) → (2, 1, 0).
+        assert_eq!(grid.decode(grid.mirror(grid.encode(&[-9.0, 5.0, 9.0]))), vec![2, 1, 0]);
     }
 }

@@ -5,7 +5,7 @@
 //! robust policies (Hishinuma & Senda 2018), evaluation, and an MCAP log of all of it.
 //!
 //! Data flows one way, and the modules are declared in that order:
-//! scenario → rng → model → grid → learn → plan → eval → pipeline → log → report → cli.
+//! scenario → rng → record → grid → model → learn → plan → eval → pipeline → log → report → cli.
 //!
 //! ```no_run
 //! let scenario = tenon::load_scenario(std::path::Path::new("scenarios/tiger.toml"), Some("ci")).unwrap();

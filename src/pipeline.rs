@@ -24,6 +24,8 @@ pub struct StageTiming {
     pub stage: String,
     pub wall_s: f64,
     pub transitions: u64,
+    /// Physics steps the model simulated in the stage (0 for models without physics).
+    pub physics_steps: u64,
 }
 
 /// Everything a run produced.
@@ -68,7 +70,7 @@ pub fn run<M: Model>(model: &M, scenario: &Scenario, level: Option<Level>, rec: 
     let theta_grid = ThetaGrid::new(&scenario.theta.grid.edges, &scenario.theta.prior);
 
     // Learn: learners in parallel, each sequential in its episodes.
-    let clock = Instant::now();
+    let clock = Clock::start(model);
     progress.stage("learn", scenario.learners.len() as u64);
     let learned: Vec<(String, LearnOutput, Buffer)> = scenario
         .learners
@@ -89,7 +91,7 @@ pub fn run<M: Model>(model: &M, scenario: &Scenario, level: Option<Level>, rec: 
         out.policies.insert(name.clone(), output.policy.clone());
         out.learned.insert(name, output);
     }
-    timing(&mut out, "learn", clock, transitions);
+    timing(&mut out, model, "learn", clock, transitions);
 
     // Policies: fixed ones, then mirrors (of learned or fixed policies).
     for (name, spec) in &scenario.fixed_policies {
@@ -106,7 +108,7 @@ pub fn run<M: Model>(model: &M, scenario: &Scenario, level: Option<Level>, rec: 
     rec.boundary();
 
     // J tables for every policy in a policy set, cells in parallel.
-    let clock = Instant::now();
+    let clock = Clock::start(model);
     let needed: Vec<&String> = {
         let mut names: Vec<&String> = scenario.policy_sets.values().flatten().collect();
         names.sort();
@@ -139,10 +141,10 @@ pub fn run<M: Model>(model: &M, scenario: &Scenario, level: Option<Level>, rec: 
     }
     progress.finish_stage();
     rec.boundary();
-    timing(&mut out, "jtables", clock, transitions);
+    timing(&mut out, model, "jtables", clock, transitions);
 
     // Trees: in parallel, each sequential in its simulations.
-    let clock = Instant::now();
+    let clock = Clock::start(model);
     progress.stage("plan", scenario.trees.len() as u64);
     let grown: Vec<(String, Tree, u64, Buffer)> = scenario
         .trees
@@ -180,10 +182,10 @@ pub fn run<M: Model>(model: &M, scenario: &Scenario, level: Option<Level>, rec: 
         out.trees.insert(name, tree);
     }
     rec.boundary();
-    timing(&mut out, "plan", clock, transitions);
+    timing(&mut out, model, "plan", clock, transitions);
 
     // Evaluation: rows in order, episodes in parallel.
-    let clock = Instant::now();
+    let clock = Clock::start(model);
     let bins = scenario.evaluation.bins.clone().unwrap_or_else(|| theta_grid.edges.clone());
     let spec = &scenario.evaluation;
     let mut transitions = 0;
@@ -233,7 +235,7 @@ pub fn run<M: Model>(model: &M, scenario: &Scenario, level: Option<Level>, rec: 
         rec.push(&format!("/eval/{row}/summary"), Record::Json(serde_json::to_value(&output.tally).expect("tally serialises")));
         out.evals.push(output);
     }
-    timing(&mut out, "eval", clock, transitions);
+    timing(&mut out, model, "eval", clock, transitions);
 
     let run_digest = codec::digest(&out.digests);
     out.digests.insert("run".into(), run_digest);
@@ -250,8 +252,25 @@ fn drain(rec: &mut dyn Recorder, buffer: Buffer) {
     }
 }
 
-fn timing(out: &mut RunOutput, stage: &str, clock: Instant, transitions: u64) {
-    out.timings.push(StageTiming { stage: stage.into(), wall_s: clock.elapsed().as_secs_f64(), transitions });
+/// A stage's stopwatch: wall time and the model's physics-step counter at its start.
+struct Clock {
+    start: Instant,
+    physics_steps: u64,
+}
+
+impl Clock {
+    fn start<M: Model>(model: &M) -> Clock {
+        Clock { start: Instant::now(), physics_steps: model.physics_steps() }
+    }
+}
+
+fn timing<M: Model>(out: &mut RunOutput, model: &M, stage: &str, clock: Clock, transitions: u64) {
+    out.timings.push(StageTiming {
+        stage: stage.into(),
+        wall_s: clock.start.elapsed().as_secs_f64(),
+        transitions,
+        physics_steps: model.physics_steps() - clock.physics_steps,
+    });
 }
 
 /// One record per node with its final statistics: enough to rebuild the tree offline.

@@ -3,6 +3,7 @@
 
 mod check;
 mod progress;
+mod render;
 mod report;
 mod run;
 mod tree;
@@ -11,8 +12,8 @@ use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
 /// The embedded default scenario (used when `tenon run` is given no file).
-pub const DEFAULT_SCENARIO: &str = include_str!("../../scenarios/tiger.toml");
-pub const DEFAULT_SCENARIO_LABEL: &str = "scenarios/tiger.toml (embedded)";
+pub const DEFAULT_SCENARIO: &str = include_str!("../../scenarios/peg_in_hole.toml");
+pub const DEFAULT_SCENARIO_LABEL: &str = "scenarios/peg_in_hole.toml (embedded)";
 
 const EXIT_CODES: &str = "Exit codes:
   0  success
@@ -37,6 +38,8 @@ enum Command {
     Tree(tree::TreeArgs),
     /// Table 1 from a run file (rewrites table1.md beside it).
     Report(report::ReportArgs),
+    /// Figure 1: the peg's trajectory over the workpiece for a few θ (SVG and PNG).
+    Render(render::RenderArgs),
 }
 
 /// Parses the command line, runs the command, and maps errors to the exit-code table.
@@ -47,6 +50,7 @@ pub fn main() -> ExitCode {
         Command::Check(args) => check::check(args),
         Command::Tree(args) => tree::tree(args),
         Command::Report(args) => report::report(args),
+        Command::Render(args) => render::render(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

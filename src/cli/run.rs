@@ -80,6 +80,7 @@ pub fn run(args: RunArgs) -> Result<()> {
         stage: "total (stages + log)".into(),
         wall_s: clock.elapsed().as_secs_f64(),
         transitions: out.timings.iter().map(|t| t.transitions).sum(),
+        physics_steps: out.timings.iter().map(|t| t.physics_steps).sum(),
     });
     write_run_dir(&dir, &out, scenario.evaluation.step_cap, threads)?;
     let rows: Vec<_> = out.evals.iter().map(|e| (e.row.clone(), e.tally.clone())).collect();

@@ -2,6 +2,8 @@
 
 mod episode;
 mod tally;
+mod trajectory;
 
 pub use episode::{EpisodeResult, EvalOutput, evaluate};
 pub use tally::{BinTally, Tally, wilson};
+pub use trajectory::trajectory;

@@ -152,3 +152,15 @@ impl RunLog {
         serde_json::from_value(v.clone()).map_err(|e| Error::Usage(format!("{topic}: {e}")))
     }
 }
+
+impl RunLog {
+    /// The stationary policy `name` from its `/policy/<name>` record.
+    pub fn policy(&self, name: &str) -> Result<crate::learn::Policy> {
+        let topic = format!("/policy/{name}");
+        let v = self.messages(&topic).first().ok_or_else(|| {
+            let known: Vec<&str> = self.topics.keys().filter_map(|t| t.strip_prefix("/policy/")).collect();
+            Error::Usage(format!("the run has no policy `{name}` (it has: {})", known.join(", ")))
+        })?;
+        serde_json::from_value(v.clone()).map_err(|e| Error::Usage(format!("{topic}: {e}")))
+    }
+}

@@ -4,9 +4,12 @@
 //! algorithms can be checked against ground truth.
 
 mod chain;
+pub mod peg_in_hole;
 mod tiger;
+pub mod wrist;
 
 pub use chain::Chain;
+pub use peg_in_hole::{PegInHole, PegState};
 pub use tiger::Tiger;
 
 use crate::rng::Stream;
@@ -71,6 +74,12 @@ pub trait Model: Sync {
     /// One transition. Deterministic models ignore `rng`.
     fn step(&self, theta: f64, x: &Self::State, action: u32, rng: &mut Stream) -> Transition<Self::State>;
 
+    /// Physics steps simulated so far by this model instance (0 for models without physics).
+    /// For the timings table only: it observes, it never feeds a result.
+    fn physics_steps(&self) -> u64 {
+        0
+    }
+
     /// The mirror image of an action, if the model declares a mirror map.
     fn mirror_action(&self, _action: u32) -> Option<u32> {
         None
@@ -119,6 +128,10 @@ pub fn with_model<J: WithModel>(scenario: &Scenario, job: J) -> J::Output {
         ModelSpec::Chain { length, crawl_success, probe_cost } => {
             job.call(&Chain::new(*length, *crawl_success, *probe_cost, &scenario.costs))
         }
+        ModelSpec::PegInHole(params) => {
+            let grid = scenario.state_grid.as_ref().expect("checked: the peg model has a state grid");
+            job.call(&PegInHole::new(params, grid, &scenario.costs))
+        }
     }
 }
 
@@ -142,11 +155,65 @@ pub fn check(scenario: &Scenario) -> Result<(), Invalid> {
                 return Err(Invalid::at("model.probe_cost", "a finite cost", probe_cost.to_string()));
             }
         }
+        ModelSpec::PegInHole(p) => check_peg(p, scenario)?,
     }
-    if scenario.state_grid.is_some() {
+    if scenario.state_grid.is_some() && !matches!(scenario.model, ModelSpec::PegInHole(_)) {
         return Err(Invalid::at("state_grid", "no state grid (this model's states are already discrete)", "a [state_grid] table"));
     }
     with_model(scenario, CheckPolicies(scenario))
+}
+
+/// The peg model's own checks: positive sizes, masses, stiffnesses and times; a six-axis grid.
+fn check_peg(p: &crate::scenario::PegParams, scenario: &Scenario) -> Result<(), Invalid> {
+    let positive = [
+        ("peg_width_m", p.peg_width_m),
+        ("peg_length_m", p.peg_length_m),
+        ("clearance_m", p.clearance_m),
+        ("hole_depth_m", p.hole_depth_m),
+        ("block_width_m", p.block_width_m),
+        ("block_height_m", p.block_height_m),
+        ("peg_mass_kg", p.peg_mass_kg),
+        ("wrist_stiffness_n_per_m", p.wrist_stiffness_n_per_m),
+        ("wrist_angular_stiffness_n_m_per_rad", p.wrist_angular_stiffness_n_m_per_rad),
+        ("dt_s", p.dt_s),
+        ("length_unit_m", p.length_unit_m),
+        ("contact_frequency_hz", p.contact_frequency_hz),
+        ("ramp_s", p.ramp_s),
+        ("hold_cap_s", p.hold_cap_s),
+        ("rest_linear_m_per_s", p.rest_linear_m_per_s),
+        ("rest_angular_rad_per_s", p.rest_angular_rad_per_s),
+    ];
+    for (name, value) in positive {
+        if !(value.is_finite() && value > 0.0) {
+            return Err(Invalid::at(&format!("model.{name}"), "a positive number", value.to_string()));
+        }
+    }
+    let non_negative = [
+        ("chamfer_m", p.chamfer_m),
+        ("friction", p.friction),
+        ("wrist_damping_n_s_per_m", p.wrist_damping_n_s_per_m),
+        ("wrist_angular_damping_n_m_s_per_rad", p.wrist_angular_damping_n_m_s_per_rad),
+        ("hang_s", p.hang_s),
+    ];
+    for (name, value) in non_negative {
+        if !(value.is_finite() && value >= 0.0) {
+            return Err(Invalid::at(&format!("model.{name}"), "a non-negative number", value.to_string()));
+        }
+    }
+    if p.chamfer_m >= p.hole_depth_m || p.hole_depth_m >= p.block_height_m {
+        return Err(Invalid::at("model.hole_depth_m", "chamfer < hole depth < block height", p.hole_depth_m.to_string()));
+    }
+    if p.solver_iterations == 0 || p.rest_steps == 0 {
+        return Err(Invalid::at("model.solver_iterations", "positive solver iterations and rest steps", "0"));
+    }
+    if !(0.0..=1.0).contains(&p.train_start_probability) {
+        return Err(Invalid::at("model.train_start_probability", "a probability in [0, 1]", p.train_start_probability.to_string()));
+    }
+    match &scenario.state_grid {
+        Some(grid) if grid.axes.len() == 6 => Ok(()),
+        Some(grid) => Err(Invalid::at("state_grid.axes", "6 axes: x, y, angle, fx, fy, torque", format!("{} axes", grid.axes.len()))),
+        None => Err(Invalid::at("state_grid", "a [state_grid] with 6 axes", "none")),
+    }
 }
 
 struct CheckPolicies<'a>(&'a Scenario);

@@ -8,6 +8,11 @@ use std::path::Path;
 
 /// Writes `contents` to `path` via `path.part` + rename.
 pub fn write_atomic(path: &Path, contents: &str) -> Result<()> {
+    write_atomic_bytes(path, contents.as_bytes())
+}
+
+/// Like [`write_atomic`] for bytes.
+pub fn write_atomic_bytes(path: &Path, contents: &[u8]) -> Result<()> {
     let part = path.with_extension(format!("{}.part", path.extension().and_then(|e| e.to_str()).unwrap_or("")));
     std::fs::write(&part, contents).map_err(|e| Error::io(&part, e))?;
     std::fs::rename(&part, path).map_err(|e| Error::io(path, e))

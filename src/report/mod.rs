@@ -1,10 +1,13 @@
 //! What a run leaves for people and for CI: Table 1, timings, digests and golden files. Nothing
 //! here recomputes a result; it formats what the stages produced (or what the log holds).
 
+mod figure1;
 mod files;
 mod golden;
+mod raster;
 mod table1;
 
-pub use files::{write_atomic, write_run_dir};
+pub use figure1::{Panel, figure1_png, figure1_svg};
+pub use files::{write_atomic, write_atomic_bytes, write_run_dir};
 pub use golden::{GOLDEN_ENV, check_golden, golden_summary};
 pub use table1::{table1, timings_md};

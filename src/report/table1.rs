@@ -34,12 +34,15 @@ pub fn table1(rows: &[(String, Tally)], step_cap: u32) -> String {
     md
 }
 
-/// Wall time, transitions and transitions/s of every stage.
+/// Wall time, transitions, transitions/s and physics steps per transition of every stage.
 pub fn timings_md(timings: &[StageTiming], threads: usize) -> String {
-    let mut md = format!("Threads: {threads}\n\n| stage | wall s | transitions | transitions/s |\n| --- | ---: | ---: | ---: |\n");
+    let mut md = format!(
+        "Threads: {threads}\n\n| stage | wall s | transitions | transitions/s | physics steps / transition |\n| --- | ---: | ---: | ---: | ---: |\n"
+    );
     for t in timings {
         let rate = if t.wall_s > 0.0 { t.transitions as f64 / t.wall_s } else { 0.0 };
-        let _ = writeln!(md, "| {} | {:.3} | {} | {:.0} |", t.stage, t.wall_s, t.transitions, rate);
+        let steps = if t.transitions > 0 { t.physics_steps as f64 / t.transitions as f64 } else { 0.0 };
+        let _ = writeln!(md, "| {} | {:.3} | {} | {:.0} | {:.1} |", t.stage, t.wall_s, t.transitions, rate, steps);
     }
     md
 }

@@ -2,11 +2,13 @@
 
 mod load;
 mod locate;
+mod peg;
 mod types;
 mod validate;
 
 pub use load::{ModelCheck, PROFILES_KEY, declared_profiles, load_file, load_str};
 pub use locate::line_column;
+pub use peg::PegParams;
 pub use types::*;
 pub use validate::{Invalid, increasing};
 

@@ -56,6 +56,8 @@ pub enum ModelSpec {
         /// Cost of the `probe` action, which shows θ for one step.
         probe_cost: f64,
     },
+    /// The 2-D peg-in-hole task in rapier2d-f64; θ shifts the hole horizontally (metres).
+    PegInHole(Box<super::peg::PegParams>),
 }
 
 /// Cost of a transition by how it ends. Stochastic shortest path: no discount.
@@ -105,6 +107,9 @@ pub struct StateGridSpec {
 pub struct AxisSpec {
     pub name: String,
     pub edges: Vec<f64>,
+    /// The axis flips sign under the model's mirror map (its edges must be symmetric).
+    #[serde(default)]
+    pub mirror: bool,
 }
 
 /// Which initial-state distribution of the model.

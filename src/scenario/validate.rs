@@ -125,7 +125,16 @@ pub fn validate(s: &Scenario) -> Check {
     covered("theta.prior", &s.theta.prior, &s.theta.grid.edges)?;
     if let Some(grid) = &s.state_grid {
         for (i, axis) in grid.axes.iter().enumerate() {
-            increasing(&format!("state_grid.axes.{i}.edges"), &axis.edges, 1)?;
+            let path = format!("state_grid.axes.{i}.edges");
+            increasing(&path, &axis.edges, 1)?;
+            let n = axis.edges.len();
+            if let Some(j) = (0..n).find(|j| axis.mirror && axis.edges[*j] != -axis.edges[n - 1 - *j]) {
+                return Err(Invalid::at(
+                    &format!("{path}.{j}"),
+                    format!("{} (edges of a mirrored axis are symmetric about 0)", -axis.edges[n - 1 - j]),
+                    axis.edges[j].to_string(),
+                ));
+            }
         }
     }
     let mut policies: BTreeSet<&str> = BTreeSet::new();

@@ -123,3 +123,22 @@ fn a_file_that_is_not_a_run_is_a_clear_error() {
     assert!(err.contains("at byte 0: expected the MCAP magic bytes"), "{err}");
     let _ = std::fs::remove_file(&path);
 }
+
+#[test]
+fn render_draws_figure1_for_three_thetas_and_refuses_other_models() {
+    let dir = std::env::temp_dir().join(format!("tenon-render-{}", std::process::id()));
+    let peg = root().join("scenarios/peg_in_hole.toml");
+    let (code, out, err) = tenon(&["render", peg.to_str().unwrap(), "--theta-mm", "-1.5,0,1.5", "--out", dir.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(out.matches("goal after").count(), 3, "{out}");
+    let svg = std::fs::read_to_string(dir.join("figure1.svg")).unwrap();
+    assert_eq!(svg.matches("<clipPath").count(), 3);
+    assert!(svg.contains("stroke-dasharray"), "the θ = 0 hole is dotted");
+    let png = std::fs::read(dir.join("figure1.png")).unwrap();
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+    let tiger = root().join("scenarios/tiger.toml");
+    let (code, _, err) = tenon(&["render", tiger.to_str().unwrap()]);
+    assert_eq!(code, 2);
+    assert!(err.contains("render draws the peg-in-hole model"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -46,6 +46,11 @@ fn chain_digests_are_identical_across_runs_threads_and_log_levels() {
     check_scenario("chain");
 }
 
+#[test]
+fn peg_in_hole_digests_are_identical_across_runs_threads_and_log_levels() {
+    check_scenario("peg_in_hole");
+}
+
 /// Inside one process too: the library gives the same digests with 1 and 2 rayon threads.
 #[test]
 fn in_process_thread_count_does_not_matter() {

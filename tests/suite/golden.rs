@@ -23,3 +23,8 @@ fn golden_tiger_ci() {
 fn golden_chain_ci() {
     check("chain");
 }
+
+#[test]
+fn golden_peg_in_hole_ci() {
+    check("peg_in_hole");
+}

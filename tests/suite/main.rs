@@ -5,5 +5,6 @@ mod common;
 mod determinism;
 mod exact;
 mod golden;
+mod peg;
 mod scenario_errors;
 mod tidy;

@@ -1,0 +1,345 @@
+//! The 2-D peg-in-hole task in rapier2d-f64 (PEG_IN_HOLE.md §2). A square peg hangs from a
+//! compliant wrist above a fixed workpiece whose hole is shifted horizontally by θ. One
+//! transition ramps the hand target by one action's increment, then holds it until the peg is
+//! stationary by our rule (pose change per step below thresholds for `rest_steps` steps) or
+//! the hold cap is hit.
+//!
+//! Purity: every transition builds a fresh world from the logged continuous state (peg pose at
+//! rest, zero velocity, hand pose), so it is a pure function of (θ, state, action) and any
+//! logged transition can be re-run on its own.
+
+use super::wrist::{TipPose, Wrist};
+use super::{Model, Outcome, Transition};
+use crate::grid::StateGrid;
+use crate::rng::Stream;
+use crate::scenario::{Costs, Initial, PegParams, StateGridSpec};
+use rapier2d_f64::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+pub const UP: u32 = 0;
+pub const DOWN: u32 = 1;
+pub const LEFT: u32 = 2;
+pub const RIGHT: u32 = 3;
+pub const CW: u32 = 4;
+pub const CCW: u32 = 5;
+
+/// The continuous state at rest.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PegState {
+    /// The peg's tip pose (x m, y m, angle rad).
+    pub peg: [f64; 3],
+    /// The commanded hand pose (x m, y m, angle rad): where the tip would be with no deflection.
+    pub hand: [f64; 3],
+    /// The contact wrench at rest (fx N, fy N, torque N·m about the tip), from the wrist.
+    pub wrench: [f64; 3],
+    /// Physics steps of the transition that produced this state.
+    pub physics_steps: u32,
+    /// Whether that transition hit the hold cap instead of coming to rest.
+    pub hold_capped: bool,
+}
+
+impl PegState {
+    /// The six variables the state grid discretises: x, y, angle, fx, fy, torque.
+    pub fn observed(&self) -> [f64; 6] {
+        [self.peg[0], self.peg[1], self.peg[2], self.wrench[0], self.wrench[1], self.wrench[2]]
+    }
+}
+
+pub struct PegInHole {
+    p: PegParams,
+    grid: StateGrid,
+    costs: Costs,
+    wrist: Wrist,
+    params: IntegrationParameters,
+    /// s0, computed once: it hangs far from the workpiece, so it does not depend on θ.
+    start: PegState,
+    /// Physics steps taken by transitions (not by hanging starts), for the timings table; an
+    /// integer sum, the same for any order.
+    steps_taken: AtomicU64,
+}
+
+fn tip(a: &[f64; 3]) -> TipPose {
+    TipPose { x: a[0], y: a[1], angle: a[2] }
+}
+
+impl PegInHole {
+    pub fn new(p: &PegParams, grid: &StateGridSpec, costs: &Costs) -> PegInHole {
+        // Every value that differs from rapier's default was needed at millimetre scale
+        // (PEG_IN_HOLE.md Appendix A.2d): stiff contacts, no contact recycling, friction in
+        // the bias pass, a corrective velocity that can undo micrometre penetrations.
+        let params = IntegrationParameters {
+            dt: p.dt_s,
+            num_solver_iterations: p.solver_iterations as usize,
+            length_unit: p.length_unit_m,
+            contact_recycling: false,
+            friction_in_bias_pass: true,
+            normalized_max_corrective_velocity: p.max_corrective_velocity_normalized,
+            contact_softness: SpringCoefficients::new(p.contact_frequency_hz, p.contact_damping_ratio),
+            static_contact_softness: SpringCoefficients::new(p.contact_frequency_hz, p.contact_damping_ratio),
+            ..IntegrationParameters::default()
+        };
+        let wrist = Wrist {
+            k: p.wrist_stiffness_n_per_m,
+            c: p.wrist_damping_n_s_per_m,
+            k_angle: p.wrist_angular_stiffness_n_m_per_rad,
+            c_angle: p.wrist_angular_damping_n_m_s_per_rad,
+            length: p.peg_length_m,
+        };
+        let mut model = PegInHole {
+            p: p.clone(),
+            grid: StateGrid::new(grid),
+            costs: costs.clone(),
+            wrist,
+            params,
+            start: PegState { peg: [0.0; 3], hand: [0.0; 3], wrench: [0.0; 3], physics_steps: 0, hold_capped: false },
+            steps_taken: AtomicU64::new(0),
+        };
+        model.start = model.hang(0.0, p.start_hand_m_m_rad);
+        model
+    }
+
+    pub fn params(&self) -> &PegParams {
+        &self.p
+    }
+
+    pub fn grid(&self) -> &StateGrid {
+        &self.grid
+    }
+
+    /// The workpiece outline for θ: (left block, right block, floor) polygons, for drawings.
+    pub fn workpiece(&self, theta: f64) -> [Vec<[f64; 2]>; 3] {
+        let p = &self.p;
+        let a = (p.peg_width_m + p.clearance_m) / 2.0;
+        let (h, b, ch, d) = (p.block_height_m, p.block_width_m, p.chamfer_m, p.hole_depth_m);
+        let right = vec![[theta + a, -h], [theta + a + b, -h], [theta + a + b, 0.0], [theta + a + ch, 0.0], [theta + a, -ch]];
+        let left = right.iter().rev().map(|[x, y]| [2.0 * theta - x, *y]).collect();
+        let floor = vec![[theta - a, -h], [theta + a, -h], [theta + a, -d], [theta - a, -d]];
+        [left, right, floor]
+    }
+
+    /// The peg's outline (four corners, counter-clockwise from bottom left) in state `x`.
+    pub fn peg_outline(&self, x: &PegState) -> [[f64; 2]; 4] {
+        let tip = tip(&x.peg);
+        let (half, l) = (self.p.peg_width_m / 2.0, self.p.peg_length_m);
+        let (s, c) = (tip.angle.sin(), tip.angle.cos());
+        // Body frame: u across the peg, v up its axis.
+        let at = |u: f64, v: f64| [tip.x + u * c - v * s, tip.y + u * s + v * c];
+        [at(-half, 0.0), at(half, 0.0), at(half, l), at(-half, l)]
+    }
+
+    /// A fresh world: the workpiece for θ (one fixed body, three colliders), then the peg at
+    /// `peg` with zero velocity. Insertion order is fixed.
+    fn build(&self, theta: f64, peg: &TipPose) -> (PhysicsWorld, RigidBodyHandle) {
+        let p = &self.p;
+        let mut world = PhysicsWorld::new();
+        world.gravity = Vector::new(0.0, -p.gravity_m_per_s2);
+        world.integration_parameters = self.params;
+        let fixed = world.insert_body(RigidBodyBuilder::fixed());
+        for outline in self.workpiece(theta) {
+            let points: Vec<Vector> = outline.iter().map(|[x, y]| Vector::new(*x, *y)).collect();
+            let collider =
+                ColliderBuilder::convex_hull(&points).expect("the workpiece pieces are convex").friction(p.friction).restitution(0.0);
+            world.insert_collider(collider, Some(fixed));
+        }
+        let centre = peg.along(p.peg_length_m / 2.0);
+        let body = RigidBodyBuilder::dynamic().pose(Pose::new(Vector::new(centre[0], centre[1]), peg.angle)).can_sleep(false);
+        let collider =
+            ColliderBuilder::cuboid(p.peg_width_m / 2.0, p.peg_length_m / 2.0).mass(p.peg_mass_kg).friction(p.friction).restitution(0.0);
+        let (handle, _) = world.insert(body, collider);
+        (world, handle)
+    }
+
+    fn tip_of(&self, world: &PhysicsWorld, handle: RigidBodyHandle) -> TipPose {
+        let body = &world.bodies[handle];
+        let angle = body.rotation().angle();
+        let c = body.translation();
+        let half = self.p.peg_length_m / 2.0;
+        TipPose { x: c.x + half * angle.sin(), y: c.y - half * angle.cos(), angle }
+    }
+
+    /// One physics step with the wrist wrench for hand pose `hand` moving at `rate`.
+    fn step_once(&self, world: &mut PhysicsWorld, handle: RigidBodyHandle, hand: &TipPose, rate: [f64; 3]) {
+        let peg = self.tip_of(world, handle);
+        let grip = peg.along(self.p.peg_length_m);
+        let body = &mut world.bodies[handle];
+        let (v, w, com) = (body.linvel(), body.angvel(), body.center_of_mass());
+        let grip_velocity = [v.x - w * (grip[1] - com.y), v.y + w * (grip[0] - com.x)];
+        let (force, torque) = self.wrist.wrench(hand, rate, &peg, grip_velocity, w);
+        body.reset_forces(true);
+        body.reset_torques(true);
+        body.add_force_at_point(Vector::new(force[0], force[1]), Vector::new(grip[0], grip[1]), true);
+        body.add_torque(torque, true);
+        world.step();
+    }
+
+    /// Holds `hand` until the peg is at rest by our rule, or the hold cap; returns (steps, capped).
+    fn hold(&self, world: &mut PhysicsWorld, handle: RigidBodyHandle, hand: &TipPose, max_steps: u32) -> (u32, bool) {
+        let dt = self.p.dt_s;
+        let mut previous = self.tip_of(world, handle);
+        let mut still = 0;
+        for step in 1..=max_steps {
+            self.step_once(world, handle, hand, [0.0; 3]);
+            let now = self.tip_of(world, handle);
+            let linear = ((now.x - previous.x).powi(2) + (now.y - previous.y).powi(2)).sqrt() / dt;
+            let angular = (now.angle - previous.angle).abs() / dt;
+            still = if linear < self.p.rest_linear_m_per_s && angular < self.p.rest_angular_rad_per_s { still + 1 } else { 0 };
+            previous = now;
+            if still >= self.p.rest_steps {
+                return (step, false);
+            }
+        }
+        (max_steps, true)
+    }
+
+    fn state_at_rest(
+        &self,
+        world: &PhysicsWorld,
+        handle: RigidBodyHandle,
+        hand: [f64; 3],
+        physics_steps: u32,
+        hold_capped: bool,
+    ) -> PegState {
+        let peg = self.tip_of(world, handle);
+        let weight = [0.0, -self.p.peg_mass_kg * self.p.gravity_m_per_s2];
+        let wrench = self.wrist.contact_wrench(&tip(&hand), &peg, weight);
+        PegState { peg: [peg.x, peg.y, peg.angle], hand, wrench, physics_steps, hold_capped }
+    }
+
+    /// The peg placed with its tip at `hand`, hung at rest for `hang_s` under θ.
+    pub fn hang(&self, theta: f64, hand: [f64; 3]) -> PegState {
+        let (mut world, handle) = self.build(theta, &tip(&hand));
+        let steps = (self.p.hang_s / self.p.dt_s).round() as u32;
+        for _ in 0..steps {
+            self.step_once(&mut world, handle, &tip(&hand), [0.0; 3]);
+        }
+        self.state_at_rest(&world, handle, hand, steps, false)
+    }
+
+    /// GOAL, OUTSIDE or still running, for a state at rest (the goal check comes first).
+    pub fn classify(&self, x: &PegState) -> Outcome {
+        let p = &self.p;
+        let [tx, ty, angle] = x.peg;
+        let [fx, fy, tau] = x.wrench;
+        if ty <= p.goal_y_m {
+            Outcome::Goal
+        } else if tx.abs() > p.limit_x_m
+            || ty > p.limit_y_high_m
+            || angle.abs() > p.limit_angle_rad
+            || fx.abs() > p.limit_fx_n
+            || !(p.limit_fy_low_n..=p.limit_fy_high_n).contains(&fy)
+            || tau.abs() > p.limit_torque_n_m
+        {
+            Outcome::Outside
+        } else {
+            Outcome::Running
+        }
+    }
+
+    /// The hand pose after `action`.
+    pub fn target(&self, hand: [f64; 3], action: u32) -> [f64; 3] {
+        let p = &self.p;
+        let [x, y, a] = hand;
+        match action {
+            UP => [x, y + p.step_y_m, a],
+            DOWN => [x, y - p.step_y_m, a],
+            LEFT => [x - p.step_x_m, y, a],
+            RIGHT => [x + p.step_x_m, y, a],
+            CW => [x, y, a - p.step_angle_rad],
+            CCW => [x, y, a + p.step_angle_rad],
+            _ => panic!("peg_in_hole has 6 actions, got {action}"),
+        }
+    }
+
+    /// One transition without the outcome bookkeeping: the state at rest after `action`.
+    pub fn settle(&self, theta: f64, x: &PegState, action: u32) -> PegState {
+        let from = x.hand;
+        let to = self.target(from, action);
+        let (mut world, handle) = self.build(theta, &tip(&x.peg));
+        let ramp_steps = (self.p.ramp_s / self.p.dt_s).round().max(1.0) as u32;
+        let rate = [0, 1, 2].map(|i| (to[i] - from[i]) / (f64::from(ramp_steps) * self.p.dt_s));
+        for k in 1..=ramp_steps {
+            let f = f64::from(k) / f64::from(ramp_steps);
+            let hand = [0, 1, 2].map(|i| from[i] + (to[i] - from[i]) * f);
+            self.step_once(&mut world, handle, &tip(&hand), rate);
+        }
+        let cap = (self.p.hold_cap_s / self.p.dt_s).round() as u32;
+        let (held, capped) = self.hold(&mut world, handle, &tip(&to), cap);
+        self.steps_taken.fetch_add(u64::from(ramp_steps + held), Ordering::Relaxed);
+        self.state_at_rest(&world, handle, to, ramp_steps + held, capped)
+    }
+}
+
+/// The reference force-feedback controller on the continuous readings (PEG_IN_HOLE.md §2.13):
+/// push down until the torque shows which side the support is on, slide toward the hole (away
+/// from the support), and push down again once the torque has gone. Reaches the goal for every θ
+/// in [-2, 2] mm (tested); used as a sanity baseline and for drawings.
+pub fn force_feedback(x: &PegState) -> u32 {
+    let [_, fy, tau] = x.wrench;
+    if fy > 0.5 && tau > 0.002 {
+        LEFT
+    } else if fy > 0.5 && tau < -0.002 {
+        RIGHT
+    } else {
+        DOWN
+    }
+}
+
+impl Model for PegInHole {
+    type State = PegState;
+
+    fn actions(&self) -> &[&'static str] {
+        &["up", "down", "left", "right", "cw", "ccw"]
+    }
+
+    fn num_states(&self) -> u32 {
+        self.grid.len()
+    }
+
+    fn state_label(&self, s: u32) -> String {
+        let b = self.grid.decode(s);
+        format!("({},{},{},{},{},{})", b[0], b[1], b[2], b[3], b[4], b[5])
+    }
+
+    fn discretize(&self, x: &PegState) -> u32 {
+        self.grid.encode(&x.observed())
+    }
+
+    fn initial(&self, which: Initial, theta: f64, rng: &mut Stream) -> PegState {
+        if which == Initial::Start || rng.bernoulli(self.p.train_start_probability) {
+            return self.start.clone();
+        }
+        let b = self.p.train_box_m_m_rad;
+        for _ in 0..100 {
+            let hand = [rng.uniform_in(b[0], b[1]), rng.uniform_in(b[2], b[3]), rng.uniform_in(b[4], b[5])];
+            let x = self.hang(theta, hand);
+            if self.classify(&x) == Outcome::Running && x.wrench[1] < self.p.train_touch_fy_n {
+                return x;
+            }
+        }
+        self.start.clone()
+    }
+
+    fn step(&self, theta: f64, x: &PegState, action: u32, _rng: &mut Stream) -> Transition<PegState> {
+        let next = self.settle(theta, x, action);
+        let outcome = self.classify(&next);
+        let cost = match outcome {
+            Outcome::Running => self.costs.step,
+            Outcome::Goal => self.costs.goal,
+            Outcome::Outside => self.costs.outside,
+        };
+        Transition { next, outcome, cost }
+    }
+
+    fn physics_steps(&self) -> u64 {
+        self.steps_taken.load(Ordering::Relaxed)
+    }
+
+    fn mirror_action(&self, action: u32) -> Option<u32> {
+        Some([UP, DOWN, RIGHT, LEFT, CCW, CW][action as usize])
+    }
+
+    fn mirror_state(&self, s: u32) -> Option<u32> {
+        Some(self.grid.mirror(s))
+    }
+}

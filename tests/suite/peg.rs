@@ -1,0 +1,171 @@
+//! Calibration acceptance of the peg-in-hole model (issue 3), at the scenario's settings.
+
+use super::common::scenario;
+use tenon::model::peg_in_hole::{DOWN, force_feedback};
+use tenon::model::{Model, Outcome, PegInHole, PegState};
+use tenon::rng::Stream;
+use tenon::scenario::{Initial, ModelSpec};
+
+fn model() -> PegInHole {
+    let s = scenario("peg_in_hole", Some("ci"));
+    let ModelSpec::PegInHole(p) = &s.model else { panic!("the peg scenario names the peg model") };
+    PegInHole::new(p, s.state_grid.as_ref().unwrap(), &s.costs)
+}
+
+/// θ from −2 to 2 mm in 0.1 mm steps.
+fn theta_grid() -> Vec<f64> {
+    (-20..=20).map(|k| f64::from(k) * 1e-4).collect()
+}
+
+fn s0(m: &PegInHole) -> PegState {
+    m.initial(Initial::Start, 0.0, &mut Stream::derive(0, "test", "s0", 0))
+}
+
+/// Runs `policy` (on the continuous state) from s0 for at most `cap` steps.
+fn episode(m: &PegInHole, theta: f64, cap: u32, policy: impl Fn(&PegState) -> u32) -> (Outcome, u32, Vec<PegState>) {
+    let mut rng = Stream::derive(0, "test", "episode", 0);
+    let mut x = s0(m);
+    let mut states = vec![x.clone()];
+    for t in 0..cap {
+        let tr = m.step(theta, &x, policy(&x), &mut rng);
+        states.push(tr.next.clone());
+        if tr.outcome != Outcome::Running {
+            return (tr.outcome, t + 1, states);
+        }
+        x = tr.next;
+    }
+    (Outcome::Running, cap, states)
+}
+
+#[test]
+fn straight_down_reaches_goal_only_inside_a_capture_band_around_zero() {
+    let m = model();
+    let mut captured = Vec::new();
+    for theta in theta_grid() {
+        let (outcome, steps, states) = episode(&m, theta, 20, |_| DOWN);
+        if outcome == Outcome::Goal {
+            captured.push(theta);
+            assert!(steps <= 13, "θ = {theta}: straight in takes about 12 steps, took {steps}");
+        } else {
+            // Beside the hole: the tip rests on the surface and the wrist reads a push.
+            let landed = &states[3];
+            assert!(landed.peg[1] > -0.001 && landed.wrench[1] > 0.5, "θ = {theta}: {landed:?}");
+        }
+    }
+    let (low, high) = (captured[0], captured[captured.len() - 1]);
+    assert_eq!(captured.len() as f64, ((high - low) / 1e-4).round() + 1.0, "the band is contiguous: {captured:?}");
+    eprintln!("capture band of straight down: [{:.1}, {:.1}] mm", low * 1e3, high * 1e3);
+    assert!((-0.0005..=-0.0002).contains(&low) && (0.0007..=0.0009).contains(&high), "expected about [-0.4, 0.8] mm, got [{low}, {high}]");
+}
+
+#[test]
+fn first_transitions_carry_no_information_and_contact_reveals_the_side() {
+    let m = model();
+    let start = s0(&m);
+    let mut rng = Stream::derive(0, "test", "t0", 0);
+    for action in 0..6 {
+        let outcomes: Vec<u32> = theta_grid().iter().map(|t| tenon::model::observe(&m, &m.step(*t, &start, action, &mut rng))).collect();
+        assert!(outcomes.iter().all(|o| *o == outcomes[0]), "action {action} at t = 0 depends on θ: {outcomes:?}");
+    }
+    // After touching and pushing (down ×3), the torque bin tells the side of the hole.
+    for theta in theta_grid() {
+        let (outcome, _, states) = episode(&m, theta, 3, |_| DOWN);
+        if outcome == Outcome::Running && states[3].wrench[1] > 0.5 {
+            let bins = m.grid().decode(m.discretize(&states[3]));
+            let expected = if theta < 0.0 { 3 } else { 1 };
+            assert_eq!(bins[5], expected, "θ = {theta}: torque bin after three pushes, state {bins:?}");
+        }
+    }
+}
+
+#[test]
+fn a_force_feedback_policy_reaches_the_goal_for_every_theta() {
+    let m = model();
+    for theta in theta_grid() {
+        let (outcome, steps, _) = episode(&m, theta, 50, force_feedback);
+        assert_eq!(outcome, Outcome::Goal, "θ = {theta}");
+        assert!(steps <= 20, "θ = {theta}: {steps} steps");
+    }
+}
+
+/// A realistic random walk: training starts, P(down) = 0.4, the rest spread over the others.
+fn random_transitions(m: &PegInHole, n: usize) -> Vec<(f64, PegState, u32, PegState)> {
+    let mut rng = Stream::derive(7, "test", "walk", 0);
+    let mut out = Vec::with_capacity(n);
+    let mut theta = rng.uniform_in(-0.002, 0.002);
+    let mut x = m.initial(Initial::Train, theta, &mut rng);
+    while out.len() < n {
+        let action = if rng.bernoulli(0.4) { DOWN } else { [0, 2, 3, 4, 5][rng.below(5) as usize] };
+        let tr = m.step(theta, &x, action, &mut rng);
+        out.push((theta, x.clone(), action, tr.next.clone()));
+        if tr.outcome == Outcome::Running && out.len() % 40 != 0 {
+            x = tr.next;
+        } else {
+            theta = rng.uniform_in(-0.002, 0.002);
+            x = m.initial(Initial::Train, theta, &mut rng);
+        }
+    }
+    out
+}
+
+fn bits(x: &PegState) -> Vec<u64> {
+    x.peg.iter().chain(&x.hand).chain(&x.wrench).map(|v| v.to_bits()).collect()
+}
+
+#[test]
+fn logged_transitions_rerun_bit_identical_and_the_trajectory_digest_is_pinned() {
+    let m = model();
+    let walk = random_transitions(&m, 1000);
+    let mut rng = Stream::derive(0, "test", "rerun", 0);
+    // Through the log's own encoding: JSON out, JSON back in, re-run.
+    for (theta, x, action, next) in &walk {
+        let logged: PegState = serde_json::from_value(serde_json::to_value(x).unwrap()).unwrap();
+        let again = m.step(*theta, &logged, *action, &mut rng).next;
+        assert_eq!(bits(&again), bits(next), "θ = {theta}, action {action}, from {x:?}");
+        assert_eq!(again.physics_steps, next.physics_steps);
+    }
+    let capped = walk.iter().filter(|w| w.3.hold_capped).count();
+    let steps: u64 = walk.iter().map(|w| u64::from(w.3.physics_steps)).sum();
+    eprintln!("1000 transitions: {capped} hit the hold cap, {:.1} physics steps per transition", steps as f64 / 1000.0);
+    // Same bytes in every process and build of this target: a pinned digest of the walk.
+    let digest = tenon::codec::digest(&walk.iter().map(|w| (w.0, &w.1, w.2, &w.3)).collect::<Vec<_>>());
+    assert_eq!(digest, PINNED_WALK_DIGEST, "the physics moved: a rapier, parry or model change must be deliberate");
+}
+
+const PINNED_WALK_DIGEST: &str = "e871c8d3f9f66a400159dd04d069e676690c44e44774e3bab56f979013384cb6";
+
+fn near_edge(m: &PegInHole, x: &PegState) -> bool {
+    let margins = [5e-5, 5e-5, 0.05f64.to_radians(), 0.02, 0.05, 5e-4];
+    x.observed().iter().zip(&m.grid().axes).zip(margins).any(|((v, edges), margin)| edges.iter().any(|e| (v - e).abs() < margin))
+}
+
+fn mirrored(x: &PegState) -> PegState {
+    PegState {
+        peg: [-x.peg[0], x.peg[1], -x.peg[2]],
+        hand: [-x.hand[0], x.hand[1], -x.hand[2]],
+        wrench: [-x.wrench[0], x.wrench[1], -x.wrench[2]],
+        physics_steps: x.physics_steps,
+        hold_capped: x.hold_capped,
+    }
+}
+
+#[test]
+fn the_mirror_map_agrees_with_the_physics() {
+    let m = model();
+    let mut rng = Stream::derive(0, "test", "mirror", 0);
+    let (mut agree, mut total) = (0, 0);
+    for (theta, x, action, next) in random_transitions(&m, 600) {
+        if near_edge(&m, &x) || near_edge(&m, &next) || m.classify(&next) != Outcome::Running {
+            continue;
+        }
+        let there = m.step(-theta, &mirrored(&x), m.mirror_action(action).unwrap(), &mut rng);
+        total += 1;
+        if there.outcome == Outcome::Running && m.discretize(&there.next) == m.mirror_state(m.discretize(&next)).unwrap() {
+            agree += 1;
+        }
+    }
+    let rate = f64::from(agree) / f64::from(total);
+    eprintln!("mirror agreement: {agree} of {total} sampled transitions away from bin edges ({:.1} %)", 100.0 * rate);
+    assert!(total >= 200, "enough samples away from edges: {total}");
+    assert!(rate >= 0.95, "mirror agreement {rate}");
+}
