@@ -38,6 +38,7 @@ fn bench_tree<M: Model>(c: &mut Criterion, label: &str, model: &M, s: &Scenario,
                 theta_grid: &grid,
                 spec: &s.jtables,
                 step_cost: s.costs.step,
+                q_fallback: None,
                 seed: s.seed,
             })
         })

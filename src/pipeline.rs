@@ -7,11 +7,11 @@
 use crate::codec;
 use crate::eval::{EvalOutput, evaluate};
 use crate::grid::ThetaGrid;
-use crate::learn::{JTable, JTableInput, LearnOutput, Policy, estimate_jtable, fixed_policy, learn, mirror_policy};
+use crate::learn::{Controller, JTable, JTableInput, LearnOutput, Policy, estimate_jtable, fixed_policy, learn, mirror_policy};
 use crate::model::{Model, WithModel};
 use crate::plan::{Deployed, Replanner, SearchInput, Tree, search};
 use crate::record::{Buffer, Level, Record, Recorder};
-use crate::scenario::{LeafSpec, Scenario};
+use crate::scenario::{Fallback, LeafSpec, Scenario};
 use rayon::prelude::*;
 use serde::Serialize;
 use serde_json::json;
@@ -26,6 +26,8 @@ pub struct StageTiming {
     pub transitions: u64,
     /// Physics steps the model simulated in the stage (0 for models without physics).
     pub physics_steps: u64,
+    /// CPU time of the whole process during the stage (all threads).
+    pub cpu_s: f64,
 }
 
 /// Everything a run produced.
@@ -118,8 +120,13 @@ pub fn run<M: Model>(model: &M, scenario: &Scenario, level: Option<Level>, rec: 
     progress.stage("jtables", needed.len() as u64);
     let mut transitions = 0;
     for name in needed {
+        let q_fallback = match scenario.jtables.fallback {
+            Fallback::Cap => None,
+            Fallback::Q => fallback_from_q(model, scenario, &out.learned, name),
+        };
         let table = estimate_jtable(&JTableInput {
             model,
+            q_fallback: q_fallback.as_deref(),
             policy: &out.policies[name],
             prior: &scenario.theta.prior,
             theta_grid: &theta_grid,
@@ -191,39 +198,7 @@ pub fn run<M: Model>(model: &M, scenario: &Scenario, level: Option<Level>, rec: 
     let mut transitions = 0;
     for row in &spec.policies {
         progress.stage(&format!("eval {row}"), 1);
-        let (output, buffers) = if let Some(policy) = out.policies.get(row) {
-            evaluate(model, row, || policy, spec, &bins, seed, level)
-        } else if let Some(tree) = out.trees.get(row) {
-            let tree_spec = &scenario.trees[row];
-            let set = &scenario.policy_sets[&tree_spec.policy_set];
-            let fallback = match &tree_spec.leaf {
-                LeafSpec::Bayes => None,
-                LeafSpec::Rollout { policy, .. } => Some(&out.policies[policy]),
-            };
-            let make = || {
-                Deployed::new(
-                    tree,
-                    &theta_grid.mass,
-                    set.iter().map(|p| &out.jtables[p]).collect(),
-                    set.iter().map(|p| &out.policies[p]).collect(),
-                    fallback,
-                )
-            };
-            evaluate(model, row, make, spec, &bins, seed, level)
-        } else {
-            let tree_name = &scenario.replanners[row].tree;
-            let tree = &out.trees[tree_name];
-            let set = &scenario.policy_sets[&scenario.trees[tree_name].policy_set];
-            let make = || {
-                Replanner::new(
-                    tree,
-                    &theta_grid.mass,
-                    set.iter().map(|p| &out.jtables[p]).collect(),
-                    set.iter().map(|p| &out.policies[p]).collect(),
-                )
-            };
-            evaluate(model, row, make, spec, &bins, seed, level)
-        };
+        let (output, buffers) = evaluate(model, row, || controller_for(scenario, &out, &theta_grid, row), spec, &bins, seed, level);
         progress.advance(1);
         progress.finish_stage();
         for buffer in buffers {
@@ -246,21 +221,69 @@ pub fn run<M: Model>(model: &M, scenario: &Scenario, level: Option<Level>, rec: 
     out
 }
 
+/// The controller that plays row `row` of Table 1: a stationary policy, a deployed tree
+/// (π^p_D, or the BAMCP deployment for a rollout leaf), or a robust replanner.
+pub fn controller_for<'a>(scenario: &'a Scenario, out: &'a RunOutput, theta_grid: &'a ThetaGrid, row: &str) -> Box<dyn Controller + 'a> {
+    if let Some(policy) = out.policies.get(row) {
+        return Box::new(policy);
+    }
+    let (tree_name, replan) = match scenario.replanners.get(row) {
+        Some(r) => (r.tree.as_str(), true),
+        None => (row, false),
+    };
+    let tree = &out.trees[tree_name];
+    let tree_spec = &scenario.trees[tree_name];
+    let set = &scenario.policy_sets[&tree_spec.policy_set];
+    let jtables = set.iter().map(|p| &out.jtables[p]).collect();
+    let policies = set.iter().map(|p| &out.policies[p]).collect();
+    if replan {
+        return Box::new(Replanner::new(tree, &theta_grid.mass, jtables, policies));
+    }
+    let fallback = match &tree_spec.leaf {
+        LeafSpec::Bayes => None,
+        LeafSpec::Rollout { policy, .. } => Some(&out.policies[policy]),
+    };
+    Box::new(Deployed::new(tree, &theta_grid.mass, jtables, policies, fallback))
+}
+
+/// min_u Q(s, u) per state for a learned policy, or for a mirror from its original's table read
+/// through the mirror map; `None` for fixed policies.
+fn fallback_from_q<M: Model>(model: &M, scenario: &Scenario, learned: &BTreeMap<String, LearnOutput>, name: &str) -> Option<Vec<f64>> {
+    let states = model.num_states();
+    if let Some(own) = learned.get(name) {
+        return Some((0..states).map(|s| own.q.min_value(s)).collect());
+    }
+    let original = learned.get(&scenario.mirrors.get(name)?.of)?;
+    Some((0..states).map(|s| original.q.min_value(model.mirror_state(s).expect("mirrors need a mirror map"))).collect())
+}
+
 fn drain(rec: &mut dyn Recorder, buffer: Buffer) {
     for (topic, record) in buffer.items {
         rec.push(&topic, record);
     }
 }
 
+/// CPU seconds this process has used so far (all threads), from /proc; 0 where unavailable.
+pub fn process_cpu_seconds() -> f64 {
+    let Ok(stat) = std::fs::read_to_string("/proc/self/stat") else { return 0.0 };
+    // Fields after the command name (which may contain spaces): utime and stime are 14 and 15.
+    let Some(rest) = stat.rsplit_once(')').map(|(_, r)| r) else { return 0.0 };
+    let fields: Vec<&str> = rest.split_whitespace().collect();
+    let ticks = |i: usize| fields.get(i).and_then(|f| f.parse::<f64>().ok()).unwrap_or(0.0);
+    // fields[0] is field 3 (state); utime is field 14 → index 11, stime 15 → 12. 100 ticks/s on Linux.
+    (ticks(11) + ticks(12)) / 100.0
+}
+
 /// A stage's stopwatch: wall time and the model's physics-step counter at its start.
 struct Clock {
     start: Instant,
+    cpu_s: f64,
     physics_steps: u64,
 }
 
 impl Clock {
     fn start<M: Model>(model: &M) -> Clock {
-        Clock { start: Instant::now(), physics_steps: model.physics_steps() }
+        Clock { start: Instant::now(), cpu_s: process_cpu_seconds(), physics_steps: model.physics_steps() }
     }
 }
 
@@ -270,6 +293,7 @@ fn timing<M: Model>(out: &mut RunOutput, model: &M, stage: &str, clock: Clock, t
         wall_s: clock.start.elapsed().as_secs_f64(),
         transitions,
         physics_steps: model.physics_steps() - clock.physics_steps,
+        cpu_s: process_cpu_seconds() - clock.cpu_s,
     });
 }
 

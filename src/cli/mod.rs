@@ -36,7 +36,7 @@ enum Command {
     Check(check::CheckArgs),
     /// Show a logged search tree: N, Q per action, posterior over θ cells, the leaf's choice.
     Tree(tree::TreeArgs),
-    /// Table 1 from a run file (rewrites table1.md beside it).
+    /// Table 1 and Figure 2 from a run file (rewrites table1.md and figure2.* beside it).
     Report(report::ReportArgs),
     /// Figure 1: the peg's trajectory over the workpiece for a few θ (SVG and PNG).
     Render(render::RenderArgs),

@@ -1,25 +1,28 @@
-//! `tenon render`: Figure 1 — the peg's trajectory over the workpiece for a few θ, under the
-//! built-in force-feedback controller or a policy from a run file.
+//! `tenon render`, and Figure 1 for `tenon run`: the peg's trajectory over the workpiece for a
+//! few θ, under the built-in force-feedback controller, a policy from a run file, or (in a run)
+//! any Table 1 row.
 
 use crate::error::{Error, Result};
-use crate::eval::trajectory;
+use crate::eval::{OnDiscrete, OnState, trajectory};
+use crate::grid::ThetaGrid;
 use crate::log::read_run;
 use crate::model::peg_in_hole::force_feedback;
-use crate::model::{Model, PegInHole};
+use crate::model::{Model, Outcome, PegInHole, PegState};
+use crate::pipeline::{RunOutput, controller_for};
 use crate::report::{Panel, figure1_png, figure1_svg, write_atomic, write_atomic_bytes};
 use crate::rng::Stream;
-use crate::scenario::{Initial, ModelSpec};
+use crate::scenario::{Initial, ModelSpec, Scenario};
 use clap::Args;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 #[derive(Args)]
 pub struct RenderArgs {
     /// Scenario file; default: the run's own scenario (with --run), else the embedded one.
     scenario: Option<PathBuf>,
-    /// A run.mcap whose policies can be drawn.
+    /// A run.mcap whose stationary policies can be drawn.
     #[arg(long)]
     run: Option<PathBuf>,
-    /// `force-feedback` (built in) or the name of a policy in the run.
+    /// `force-feedback` (built in) or the name of a stationary policy in the run.
     #[arg(long, default_value = "force-feedback")]
     policy: String,
     /// θ values in millimetres, comma-separated.
@@ -30,6 +33,22 @@ pub struct RenderArgs {
     out: Option<PathBuf>,
 }
 
+/// One drawn episode.
+pub struct Drawn {
+    pub row: String,
+    pub theta: f64,
+    pub states: Vec<PegState>,
+    pub outcome: Outcome,
+    pub switched: Option<(String, u32)>,
+}
+
+fn peg_model(scenario: &Scenario) -> Result<PegInHole> {
+    match &scenario.model {
+        ModelSpec::PegInHole(params) => Ok(PegInHole::new(params, scenario.state_grid.as_ref().expect("checked"), &scenario.costs)),
+        _ => Err(Error::Usage(format!("render draws the peg-in-hole model; `{}` is another model", scenario.name))),
+    }
+}
+
 pub fn render(args: RenderArgs) -> Result<()> {
     let log = args.run.as_ref().map(|r| read_run(r)).transpose()?;
     let scenario = match (&args.scenario, &log) {
@@ -37,10 +56,7 @@ pub fn render(args: RenderArgs) -> Result<()> {
         (None, Some(log)) => log.scenario()?,
         (None, None) => super::load(None, None)?,
     };
-    let ModelSpec::PegInHole(params) = &scenario.model else {
-        return Err(Error::Usage(format!("render draws the peg-in-hole model; `{}` is another model", scenario.name)));
-    };
-    let model = PegInHole::new(params, scenario.state_grid.as_ref().expect("checked"), &scenario.costs);
+    let model = peg_model(&scenario)?;
     let policy = match (args.policy.as_str(), &log) {
         ("force-feedback", _) => None,
         (name, Some(log)) => Some(log.policy(name)?),
@@ -54,29 +70,65 @@ pub fn render(args: RenderArgs) -> Result<()> {
         })
         .collect::<Result<_>>()?;
     let start = model.initial(Initial::Start, 0.0, &mut Stream::derive(scenario.seed, "render", "start", 0));
-    let nominal = nominal_walls(&model);
-    let mut panels = Vec::new();
+    let mut drawn = Vec::new();
     for (k, theta) in thetas.iter().enumerate() {
         let mut rng = Stream::derive(scenario.seed, "render", &args.policy, k as u64);
-        let (states, outcome) = trajectory(&model, *theta, &start, scenario.evaluation.step_cap, &mut rng, |x| match &policy {
-            Some(p) => p.act(model.discretize(x)),
-            None => force_feedback(x),
-        });
-        let steps = states.len() - 1;
-        panels.push(Panel {
-            title: format!("{}: θ = {:+.2} mm, {} after {steps} steps", args.policy, theta * 1e3, outcome.name()),
-            workpiece: model.workpiece(*theta).to_vec(),
-            nominal: nominal.clone(),
-            pegs: states.iter().map(|x| model.peg_outline(x)).collect(),
-            tips: states.iter().map(|x| [x.peg[0], x.peg[1]]).collect(),
-        });
-        println!("θ = {:+.2} mm: {} after {steps} steps", theta * 1e3, outcome.name());
+        let cap = scenario.evaluation.step_cap;
+        let (states, outcome) = match &policy {
+            Some(p) => trajectory(&model, *theta, &start, cap, &mut rng, &mut OnState(|x: &PegState| p.act(model.discretize(x)))),
+            None => trajectory(&model, *theta, &start, cap, &mut rng, &mut OnState(force_feedback)),
+        };
+        drawn.push(Drawn { row: args.policy.clone(), theta: *theta, states, outcome, switched: None });
     }
     let dir =
         args.out.or_else(|| args.run.as_ref().and_then(|r| r.parent().map(PathBuf::from))).unwrap_or_else(|| PathBuf::from("runs/render"));
-    std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
-    write_atomic(&dir.join("figure1.svg"), &figure1_svg(&panels))?;
-    write_atomic_bytes(&dir.join("figure1.png"), &figure1_png(&panels))?;
+    write_figure1(&model, &drawn, &dir, thetas.len())
+}
+
+/// Figure 1 of a finished run: the scenario's `evaluation.figure1` rows × θ, under the run's own
+/// controllers. Does nothing for other models or without a `figure1` section.
+pub fn run_figure1(scenario: &Scenario, out: &RunOutput, dir: &Path) -> Result<()> {
+    let (Ok(model), Some(spec)) = (peg_model(scenario), &scenario.evaluation.figure1) else { return Ok(()) };
+    let grid = ThetaGrid::new(&scenario.theta.grid.edges, &scenario.theta.prior);
+    let start = model.initial(scenario.evaluation.start, 0.0, &mut Stream::derive(scenario.seed, "figure1", "start", 0));
+    let mut drawn = Vec::new();
+    for row in &spec.policies {
+        for (k, theta) in spec.theta.iter().enumerate() {
+            let mut driver = OnDiscrete(controller_for(scenario, out, &grid, row));
+            driver.0.begin();
+            let mut rng = Stream::derive(scenario.seed, "figure1", row, k as u64);
+            let (states, outcome) = trajectory(&model, *theta, &start, scenario.evaluation.step_cap, &mut rng, &mut driver);
+            drawn.push(Drawn { row: row.clone(), theta: *theta, states, outcome, switched: driver.0.switched() });
+        }
+    }
+    write_figure1(&model, &drawn, dir, spec.theta.len())
+}
+
+fn write_figure1(model: &PegInHole, drawn: &[Drawn], dir: &Path, columns: usize) -> Result<()> {
+    let nominal = nominal_walls(model);
+    let panels: Vec<Panel> = drawn
+        .iter()
+        .map(|d| {
+            let switch = d.switched.as_ref().map(|(p, t)| format!(", → {p} at step {t}")).unwrap_or_default();
+            println!(
+                "figure 1: {} at θ = {:+.2} mm: {} after {} steps{switch}",
+                d.row,
+                d.theta * 1e3,
+                d.outcome.name(),
+                d.states.len() - 1
+            );
+            Panel {
+                title: format!("{}: θ = {:+.2} mm, {} after {} steps{switch}", d.row, d.theta * 1e3, d.outcome.name(), d.states.len() - 1),
+                workpiece: model.workpiece(d.theta).to_vec(),
+                nominal: nominal.clone(),
+                pegs: d.states.iter().map(|x| model.peg_outline(x)).collect(),
+                tips: d.states.iter().map(|x| [x.peg[0], x.peg[1]]).collect(),
+            }
+        })
+        .collect();
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    write_atomic(&dir.join("figure1.svg"), &figure1_svg(&panels, columns))?;
+    write_atomic_bytes(&dir.join("figure1.png"), &figure1_png(&panels, columns))?;
     println!("wrote {} and figure1.png", dir.join("figure1.svg").display());
     Ok(())
 }

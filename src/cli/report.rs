@@ -1,8 +1,8 @@
-//! `tenon report RUN`: Table 1 from a run file, without recomputing anything.
+//! `tenon report RUN`: Table 1 and Figure 2 from a run file, without recomputing anything.
 
 use crate::error::Result;
 use crate::log::read_run;
-use crate::report::{table1, write_atomic};
+use crate::report::{TableRow, figure2_png, figure2_series, figure2_svg, learner_of, table1, write_atomic, write_atomic_bytes};
 use clap::Args;
 use std::path::PathBuf;
 
@@ -16,13 +16,24 @@ pub fn report(args: ReportArgs) -> Result<()> {
     let file = if args.run.is_dir() { args.run.join("run.mcap") } else { args.run.clone() };
     let log = read_run(&file)?;
     let scenario = log.scenario()?;
+    let mut policies = std::collections::BTreeMap::new();
+    for name in scenario.policy_names() {
+        if let Ok(p) = log.policy(name) {
+            policies.insert(name.to_string(), p);
+        }
+    }
     let mut rows = Vec::new();
     for row in &scenario.evaluation.policies {
-        rows.push((row.clone(), log.tally(row)?));
+        rows.push(TableRow { name: row.clone(), learner: learner_of(&scenario, &policies, row), tally: log.tally(row)? });
     }
-    let md = table1(&rows, scenario.evaluation.step_cap);
-    let target = file.parent().unwrap_or(std::path::Path::new(".")).join("table1.md");
-    write_atomic(&target, &md)?;
+    let md = table1(&scenario, &rows);
+    let dir = file.parent().unwrap_or(std::path::Path::new("."));
+    write_atomic(&dir.join("table1.md"), &md)?;
+    if rows.iter().any(|r| r.tally.bins.len() > 1) {
+        let series = figure2_series(&scenario, rows.iter().map(|r| (r.name.as_str(), &r.tally)));
+        write_atomic(&dir.join("figure2.svg"), &figure2_svg(&series, scenario.evaluation.step_cap))?;
+        write_atomic_bytes(&dir.join("figure2.png"), &figure2_png(&series, scenario.evaluation.step_cap))?;
+    }
     print!("{md}");
     Ok(())
 }

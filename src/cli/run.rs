@@ -4,7 +4,7 @@ use super::progress::Bars;
 use crate::error::{Error, Result};
 use crate::log::{McapRecorder, NullRecorder, RunMetadata};
 use crate::record::{Level, Recorder};
-use crate::report::{table1, timings_md, write_run_dir};
+use crate::report::{table_rows, table1, timings_md, write_run_dir};
 use crate::scenario::declared_profiles;
 use clap::Args;
 use std::path::PathBuf;
@@ -81,11 +81,12 @@ pub fn run(args: RunArgs) -> Result<()> {
         wall_s: clock.elapsed().as_secs_f64(),
         transitions: out.timings.iter().map(|t| t.transitions).sum(),
         physics_steps: out.timings.iter().map(|t| t.physics_steps).sum(),
+        cpu_s: crate::pipeline::process_cpu_seconds(),
     });
-    write_run_dir(&dir, &out, scenario.evaluation.step_cap, threads)?;
-    let rows: Vec<_> = out.evals.iter().map(|e| (e.row.clone(), e.tally.clone())).collect();
+    write_run_dir(&dir, &scenario, &out, threads)?;
+    super::render::run_figure1(&scenario, &out, &dir)?;
     println!("{} ({} profile, seed {}) -> {}\n", scenario.name, profile_name, scenario.seed, dir.display());
-    println!("{}", table1(&rows, scenario.evaluation.step_cap));
+    println!("{}", table1(&scenario, &table_rows(&scenario, &out)));
     println!("{}", timings_md(&out.timings, threads));
     println!("run digest {}", out.digests["run"]);
     Ok(())

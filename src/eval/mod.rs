@@ -6,4 +6,4 @@ mod trajectory;
 
 pub use episode::{EpisodeResult, EvalOutput, evaluate};
 pub use tally::{BinTally, Tally, wilson};
-pub use trajectory::trajectory;
+pub use trajectory::{Driver, OnDiscrete, OnState, trajectory};

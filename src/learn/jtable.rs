@@ -4,9 +4,11 @@
 //! Method: every-visit Monte Carlo per θ cell. For each cell, `episodes_per_cell` episodes draw θ
 //! from the prior restricted to the cell and a start from the model's `initial` distribution,
 //! run π to the step cap, and every visit of s adds the cost that followed it. A state never
-//! visited under (π, i) gets the fallback (step cap × step cost: the cost of an episode that
-//! never ends), which is pessimistic on purpose so the leaf never prefers an unknown value.
-//! The visit count behind every entry is kept and logged.
+//! visited under (π, i) gets the scenario's fallback: `cap` (step cap × step cost, the cost of
+//! an episode that never ends — pessimistic, so the leaf never prefers an unknown value) or `q`
+//! (min_u Q^π(s, u) from the policy's own table, the paper's reconstruction, §2.11). An episode
+//! cut at the step cap adds `truncated_cost` to every cost-to-go in it. The visit count behind
+//! every entry is kept and logged.
 
 use super::policy::Policy;
 use crate::grid::{self, ThetaGrid};
@@ -23,6 +25,7 @@ pub struct JTable {
     /// Row-major [cell][state].
     pub value: Vec<f64>,
     pub visits: Vec<u32>,
+    /// The cap fallback (per-state fallbacks from Q, when used, are not stored).
     pub fallback: f64,
     pub transitions: u64,
 }
@@ -40,8 +43,11 @@ pub struct JTableInput<'a, M: Model> {
     pub prior: &'a Prior,
     pub theta_grid: &'a ThetaGrid,
     pub spec: &'a JTableSpec,
-    /// The scenario's step cost (sets the fallback).
+    /// The scenario's step cost (sets the cap fallback).
     pub step_cost: f64,
+    /// Per-state fallback values (min_u Q(s, u)) when the scenario asks for `q` and the policy
+    /// has a Q table; `None` uses the cap fallback.
+    pub q_fallback: Option<&'a [f64]>,
     pub seed: u64,
 }
 
@@ -60,17 +66,19 @@ fn estimate_cell<M: Model>(input: &JTableInput<'_, M>, cell: usize, fallback: f6
             let theta = grid::sample_in_cell(prior, theta_grid, cell, &mut rng);
             let mut x = model.initial(spec.initial, theta, &mut rng);
             visited.clear();
+            let mut ended = false;
             for _ in 0..spec.step_cap {
                 let s = model.discretize(&x);
                 let tr = model.step(theta, &x, policy.act(s), &mut rng);
                 visited.push((s, tr.cost));
                 transitions += 1;
                 if tr.outcome != Outcome::Running {
+                    ended = true;
                     break;
                 }
                 x = tr.next;
             }
-            let mut to_go = 0.0;
+            let mut to_go = if ended { 0.0 } else { spec.truncated_cost };
             for (s, cost) in visited.iter().rev() {
                 to_go += cost;
                 sum[*s as usize] += to_go;
@@ -78,7 +86,16 @@ fn estimate_cell<M: Model>(input: &JTableInput<'_, M>, cell: usize, fallback: f6
             }
         }
     }
-    let value = sum.iter().zip(&visits).map(|(s, n)| if *n > 0 { s / f64::from(*n) } else { fallback }).collect();
+    let value = sum
+        .iter()
+        .zip(&visits)
+        .enumerate()
+        .map(|(state, (s, n))| match (*n, input.q_fallback) {
+            (0, Some(q)) => q[state],
+            (0, None) => fallback,
+            (n, _) => s / f64::from(n),
+        })
+        .collect();
     (value, visits, transitions)
 }
 

@@ -1,13 +1,15 @@
 //! Learners and what they produce: Q tables, stationary policies (greedy, fixed, mirrored) and
 //! the J tables the Bayesian leaf reads.
 
+mod certainty_equivalence;
 mod jtable;
 mod policy;
 mod robust_q;
 
+pub use certainty_equivalence::CertaintyEquivalence;
 pub use jtable::{JTable, JTableInput, estimate_jtable};
 pub use policy::{Controller, Policy, PolicySource, fixed_policy, greedy_actions, mirror_policy};
-pub use robust_q::{LearnOutput, QTable, learn};
+pub use robust_q::{LearnOutput, QTable, TemporalDifference, Update, learn};
 
 use crate::model::{Model, Outcome, observe};
 use crate::rng::Stream;

@@ -9,9 +9,14 @@ use serde::{Deserialize, Serialize};
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum PolicySource {
+    /// Plain robust Q-learning.
     RobustQ,
+    /// Robust certainty-equivalence Q-iteration.
+    RobustCe,
     Fixed,
-    Mirror { of: String },
+    Mirror {
+        of: String,
+    },
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -72,4 +77,19 @@ impl Controller for &Policy {
         Policy::act(self, s)
     }
     fn observe(&mut self, _action: u32, _outcome: u32) {}
+}
+
+impl<C: Controller + ?Sized> Controller for Box<C> {
+    fn begin(&mut self) {
+        (**self).begin()
+    }
+    fn act(&mut self, s: u32) -> u32 {
+        (**self).act(s)
+    }
+    fn observe(&mut self, action: u32, outcome: u32) {
+        (**self).observe(action, outcome)
+    }
+    fn switched(&self) -> Option<(String, u32)> {
+        (**self).switched()
+    }
 }

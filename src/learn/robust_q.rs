@@ -2,12 +2,13 @@
 //! draws θ from the learner's belief and an initial state from the model, so the greedy policy
 //! minimises the expected cost over that belief.
 
+use super::certainty_equivalence::CertaintyEquivalence;
 use super::policy::{Policy, PolicySource, greedy_actions};
 use crate::grid;
 use crate::model::{Model, Outcome, observe};
 use crate::record::{EpisodeRecord, Level, Record, Recorder, TransitionRecord};
 use crate::rng::Stream;
-use crate::scenario::{LearnerSpec, Linear};
+use crate::scenario::{LearnMethod, LearnerSpec, Linear};
 use serde::{Deserialize, Serialize};
 
 /// Q(s, u) and the number of updates behind each entry.
@@ -26,7 +27,7 @@ impl QTable {
         QTable { states, actions, q: vec![0.0; n], updates: vec![0; n] }
     }
 
-    fn at(&self, s: u32, u: u32) -> usize {
+    pub(crate) fn at(&self, s: u32, u: u32) -> usize {
         (s * self.actions + u) as usize
     }
 
@@ -65,10 +66,52 @@ fn lerp(schedule: &Linear, episode: u32, episodes: u32) -> f64 {
     schedule.start + (schedule.end - schedule.start) * f
 }
 
-/// Runs robust Q-learning for the learner `name`. Episode `k` uses its own stream
-/// (seed, "learn", name, k); the episodes themselves run in order because each reads the Q
-/// table the previous one left.
+/// How experience changes Q: one TD update per transition (plain Q-learning) or a model
+/// re-solved at episode boundaries (certainty equivalence, `certainty_equivalence.rs`).
+pub trait Update {
+    /// One transition s —u→ outcome with its cost (outcomes ≥ `q.states` are terminal);
+    /// `alpha` is the episode's learning rate.
+    fn transition(&mut self, q: &mut QTable, s: u32, u: u32, cost: f64, outcome: u32, alpha: f64);
+    /// After episode `episode` (`last` for the final one).
+    fn episode_end(&mut self, _q: &mut QTable, _episode: u32, _last: bool) {}
+}
+
+/// Plain robust Q-learning: Q(s,u) += α (cost + min_u' Q(s',u') − Q(s,u)), no bootstrap past a
+/// terminal outcome.
+pub struct TemporalDifference;
+
+impl Update for TemporalDifference {
+    fn transition(&mut self, q: &mut QTable, s: u32, u: u32, cost: f64, outcome: u32, alpha: f64) {
+        let target = cost + if outcome < q.states { q.min_value(outcome) } else { 0.0 };
+        let i = q.at(s, u);
+        q.q[i] += alpha * (target - q.q[i]);
+        q.updates[i] += 1;
+    }
+}
+
+/// Runs the learner `name`: plain Q-learning or certainty equivalence, per its `method`.
 pub fn learn<M: Model>(model: &M, name: &str, spec: &LearnerSpec, seed: u64, rec: &mut impl Recorder) -> LearnOutput {
+    match &spec.method {
+        LearnMethod::Q => explore(model, name, spec, seed, rec, PolicySource::RobustQ, TemporalDifference),
+        LearnMethod::Ce { resolve_every, max_sweeps, tolerance } => {
+            let update = CertaintyEquivalence::new(*resolve_every, *max_sweeps, *tolerance);
+            explore(model, name, spec, seed, rec, PolicySource::RobustCe, update)
+        }
+    }
+}
+
+/// The shared episode loop. Episode `k` uses its own stream (seed, "learn", name, k); θ from
+/// the learner's belief, a start from the model, ε-greedy on the current Q. The episodes run in
+/// order because each reads the Q table the previous ones left.
+fn explore<M: Model>(
+    model: &M,
+    name: &str,
+    spec: &LearnerSpec,
+    seed: u64,
+    rec: &mut impl Recorder,
+    source: PolicySource,
+    mut update: impl Update,
+) -> LearnOutput {
     let actions = model.actions().len() as u32;
     let mut q = QTable::new(model.num_states(), actions);
     let mut transitions = 0u64;
@@ -86,10 +129,7 @@ pub fn learn<M: Model>(model: &M, name: &str, spec: &LearnerSpec, seed: u64, rec
             let u = if rng.bernoulli(epsilon) { rng.below(actions) } else { q.best_action(s) };
             let tr = model.step(theta, &x, u, &mut rng);
             let next = observe(model, &tr);
-            let target = tr.cost + if tr.outcome == Outcome::Running { q.min_value(next) } else { 0.0 };
-            let i = q.at(s, u);
-            q.q[i] += alpha * (target - q.q[i]);
-            q.updates[i] += 1;
+            update.transition(&mut q, s, u, tr.cost, next, alpha);
             transitions += 1;
             cost += tr.cost;
             steps = t + 1;
@@ -106,6 +146,7 @@ pub fn learn<M: Model>(model: &M, name: &str, spec: &LearnerSpec, seed: u64, rec
             }
             x = tr.next;
         }
+        update.episode_end(&mut q, episode, episode + 1 == spec.episodes);
         if rec.wants(Level::Episodes) {
             rec.push(
                 &episode_topic,
@@ -121,6 +162,6 @@ pub fn learn<M: Model>(model: &M, name: &str, spec: &LearnerSpec, seed: u64, rec
             );
         }
     }
-    let policy = Policy { name: name.to_string(), source: PolicySource::RobustQ, actions: greedy_actions(&q) };
+    let policy = Policy { name: name.to_string(), source, actions: greedy_actions(&q) };
     LearnOutput { q, policy, transitions }
 }

@@ -63,12 +63,16 @@ fn count(tree: &mut Tree, node: u32, action: u32, outcome: u32, child: u32, cell
     }
 }
 
-fn leaf_value<M: Model>(input: &SearchInput<'_, M>, tree: &Tree, node: u32, theta: f64, x: &M::State, rng: &mut Stream) -> f64 {
+/// The leaf's value and the transitions a rollout simulated for it.
+fn leaf_value<M: Model>(input: &SearchInput<'_, M>, tree: &Tree, node: u32, theta: f64, x: &M::State, rng: &mut Stream) -> (f64, u64) {
     match input.rollout {
-        Some((policy, cap)) => rollout(input.model, policy, theta, x, cap, rng).0,
+        Some((policy, cap)) => {
+            let (cost, steps, _) = rollout(input.model, policy, theta, x, cap, rng);
+            (cost, u64::from(steps))
+        }
         None => {
             let belief = posterior(tree, &input.theta_grid.mass, node);
-            best_policy(&belief, &input.jtables, tree.outcome[node as usize]).value
+            (best_policy(&belief, &input.jtables, tree.outcome[node as usize]).value, 0)
         }
     }
 }
@@ -99,7 +103,9 @@ pub fn search<M: Model>(input: &SearchInput<'_, M>, rec: &mut impl Recorder) -> 
         path.clear();
         let leaf = loop {
             if tree.depth[node as usize] >= spec.depth {
-                break leaf_value(input, &tree, node, theta, &x, &mut rng);
+                let (value, steps) = leaf_value(input, &tree, node, theta, &x, &mut rng);
+                transitions += steps;
+                break value;
             }
             let action = select(&tree, node, spec.uct_c);
             let tr = model.step(theta, &x, action, &mut rng);
@@ -114,7 +120,9 @@ pub fn search<M: Model>(input: &SearchInput<'_, M>, rec: &mut impl Recorder) -> 
             x = tr.next;
             node = child;
             if created {
-                break leaf_value(input, &tree, node, theta, &x, &mut rng);
+                let (value, steps) = leaf_value(input, &tree, node, theta, &x, &mut rng);
+                transitions += steps;
+                break value;
             }
         };
         let mut total = leaf;

@@ -22,11 +22,21 @@ const WINDOW: [f64; 4] = [-0.009, 0.009, -0.022, 0.012];
 const PANEL_PX: [f64; 2] = [360.0, 680.0];
 const TITLE_PX: f64 = 36.0;
 
-fn to_px(p: [f64; 2], panel: usize) -> [f64; 2] {
+/// Top-left pixel of panel `i` in a grid of `columns` (its title strip above the drawing).
+fn origin(i: usize, columns: usize) -> [f64; 2] {
+    [(i % columns) as f64 * PANEL_PX[0], (i / columns) as f64 * (PANEL_PX[1] + TITLE_PX)]
+}
+
+fn to_px(p: [f64; 2], o: [f64; 2]) -> [f64; 2] {
     let [x0, x1, y0, y1] = WINDOW;
     let sx = PANEL_PX[0] / (x1 - x0);
     let sy = PANEL_PX[1] / (y1 - y0);
-    [panel as f64 * PANEL_PX[0] + (p[0] - x0) * sx, TITLE_PX + (y1 - p[1]) * sy]
+    [o[0] + (p[0] - x0) * sx, o[1] + TITLE_PX + (y1 - p[1]) * sy]
+}
+
+fn size(panels: usize, columns: usize) -> [f64; 2] {
+    let columns = columns.clamp(1, panels.max(1));
+    [PANEL_PX[0] * columns as f64, (PANEL_PX[1] + TITLE_PX) * panels.div_ceil(columns) as f64]
 }
 
 /// Step k of n: light to dark blue.
@@ -40,26 +50,27 @@ fn hex(c: Rgb) -> String {
     format!("#{:02x}{:02x}{:02x}", c[0], c[1], c[2])
 }
 
-fn points(poly: &[[f64; 2]], panel: usize) -> String {
-    poly.iter().map(|p| to_px(*p, panel)).map(|[x, y]| format!("{x:.1},{y:.1}")).collect::<Vec<_>>().join(" ")
+fn points(poly: &[[f64; 2]], o: [f64; 2]) -> String {
+    poly.iter().map(|p| to_px(*p, o)).map(|[x, y]| format!("{x:.1},{y:.1}")).collect::<Vec<_>>().join(" ")
 }
 
-pub fn figure1_svg(panels: &[Panel]) -> String {
-    let width = PANEL_PX[0] * panels.len() as f64;
-    let height = PANEL_PX[1] + TITLE_PX;
+/// The panels in a grid of `columns`, as SVG.
+pub fn figure1_svg(panels: &[Panel], columns: usize) -> String {
+    let columns = columns.max(1);
+    let [width, height] = size(panels.len(), columns);
     let mut s = format!(
         "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{width}\" height=\"{height}\" viewBox=\"0 0 {width} {height}\" font-family=\"sans-serif\">\n<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n"
     );
     for (i, panel) in panels.iter().enumerate() {
-        let (x0, w) = (i as f64 * PANEL_PX[0], PANEL_PX[0]);
-        let _ =
-            writeln!(s, "<clipPath id=\"p{i}\"><rect x=\"{x0}\" y=\"{TITLE_PX}\" width=\"{w}\" height=\"{}\"/></clipPath>", PANEL_PX[1]);
+        let o = origin(i, columns);
+        let (x0, y0, w) = (o[0], o[1] + TITLE_PX, PANEL_PX[0]);
+        let _ = writeln!(s, "<clipPath id=\"p{i}\"><rect x=\"{x0}\" y=\"{y0}\" width=\"{w}\" height=\"{}\"/></clipPath>", PANEL_PX[1]);
         let _ = writeln!(s, "<g clip-path=\"url(#p{i})\">");
         for poly in &panel.workpiece {
-            let _ = writeln!(s, "<polygon points=\"{}\" fill=\"#b8b8b8\" stroke=\"#707070\" stroke-width=\"1\"/>", points(poly, i));
+            let _ = writeln!(s, "<polygon points=\"{}\" fill=\"#b8b8b8\" stroke=\"#707070\" stroke-width=\"1\"/>", points(poly, o));
         }
         for [a, b] in &panel.nominal {
-            let (a, b) = (to_px(*a, i), to_px(*b, i));
+            let (a, b) = (to_px(*a, o), to_px(*b, o));
             let _ = writeln!(
                 s,
                 "<line x1=\"{:.1}\" y1=\"{:.1}\" x2=\"{:.1}\" y2=\"{:.1}\" stroke=\"black\" stroke-width=\"1.2\" stroke-dasharray=\"3 4\"/>",
@@ -70,45 +81,49 @@ pub fn figure1_svg(panels: &[Panel]) -> String {
             let _ = writeln!(
                 s,
                 "<polygon points=\"{}\" fill=\"none\" stroke=\"{}\" stroke-width=\"1.2\"/>",
-                points(peg, i),
+                points(peg, o),
                 hex(shade(k, panel.pegs.len()))
             );
         }
-        let _ = writeln!(s, "<polyline points=\"{}\" fill=\"none\" stroke=\"#d62728\" stroke-width=\"1.5\"/>", points(&panel.tips, i));
-        let _ =
-            writeln!(s, "</g>\n<rect x=\"{x0}\" y=\"{TITLE_PX}\" width=\"{w}\" height=\"{}\" fill=\"none\" stroke=\"#444\"/>", PANEL_PX[1]);
-        let _ = writeln!(s, "<text x=\"{}\" y=\"24\" text-anchor=\"middle\" font-size=\"15\">{}</text>", x0 + w / 2.0, panel.title);
+        let _ = writeln!(s, "<polyline points=\"{}\" fill=\"none\" stroke=\"#d62728\" stroke-width=\"1.5\"/>", points(&panel.tips, o));
+        let _ = writeln!(s, "</g>\n<rect x=\"{x0}\" y=\"{y0}\" width=\"{w}\" height=\"{}\" fill=\"none\" stroke=\"#444\"/>", PANEL_PX[1]);
+        let _ = writeln!(
+            s,
+            "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\" font-size=\"12\">{}</text>",
+            x0 + w / 2.0,
+            o[1] + 24.0,
+            panel.title
+        );
     }
     s + "</svg>\n"
 }
 
-pub fn figure1_png(panels: &[Panel]) -> Vec<u8> {
-    let width = (PANEL_PX[0] * panels.len() as f64) as u32;
-    let mut canvas = Canvas::new(width, (PANEL_PX[1] + TITLE_PX) as u32, [255; 3]);
+/// The same drawing as PNG (no text).
+pub fn figure1_png(panels: &[Panel], columns: usize) -> Vec<u8> {
+    let columns = columns.max(1);
+    let [width, height] = size(panels.len(), columns);
+    let mut canvas = Canvas::new(width as u32, height as u32, [255; 3]);
     for (i, panel) in panels.iter().enumerate() {
-        let x0 = i as f64 * PANEL_PX[0];
-        canvas.clip(Some([x0, TITLE_PX, x0 + PANEL_PX[0], TITLE_PX + PANEL_PX[1]]));
+        let o = origin(i, columns);
+        let (x0, y0) = (o[0], o[1] + TITLE_PX);
+        canvas.clip(Some([x0, y0, x0 + PANEL_PX[0], y0 + PANEL_PX[1]]));
         for poly in &panel.workpiece {
-            let px: Vec<[f64; 2]> = poly.iter().map(|p| to_px(*p, i)).collect();
+            let px: Vec<[f64; 2]> = poly.iter().map(|p| to_px(*p, o)).collect();
             canvas.fill_polygon(&px, [184; 3]);
             canvas.outline(&px, 1.0, [112; 3]);
         }
         for [a, b] in &panel.nominal {
-            canvas.dashed(to_px(*a, i), to_px(*b, i), 1.5, 3.0, 4.0, [0; 3]);
+            canvas.dashed(to_px(*a, o), to_px(*b, o), 1.5, 3.0, 4.0, [0; 3]);
         }
         for (k, peg) in panel.pegs.iter().enumerate() {
-            let px: Vec<[f64; 2]> = peg.iter().map(|p| to_px(*p, i)).collect();
+            let px: Vec<[f64; 2]> = peg.iter().map(|p| to_px(*p, o)).collect();
             canvas.outline(&px, 1.2, shade(k, panel.pegs.len()));
         }
         for pair in panel.tips.windows(2) {
-            canvas.line(to_px(pair[0], i), to_px(pair[1], i), 1.8, [214, 39, 40]);
+            canvas.line(to_px(pair[0], o), to_px(pair[1], o), 1.8, [214, 39, 40]);
         }
         canvas.clip(None);
-        canvas.outline(
-            &[[x0, TITLE_PX], [x0 + PANEL_PX[0], TITLE_PX], [x0 + PANEL_PX[0], TITLE_PX + PANEL_PX[1]], [x0, TITLE_PX + PANEL_PX[1]]],
-            1.0,
-            [68; 3],
-        );
+        canvas.outline(&[[x0, y0], [x0 + PANEL_PX[0], y0], [x0 + PANEL_PX[0], y0 + PANEL_PX[1]], [x0, y0 + PANEL_PX[1]]], 1.0, [68; 3]);
     }
     canvas.to_png()
 }

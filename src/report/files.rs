@@ -1,9 +1,12 @@
 //! The run directory's small files, each written to a temporary name and renamed, so a file
 //! that exists is complete.
 
-use super::table1::{table1, timings_md};
+use super::figure2::{PALETTE, Series, figure2_png, figure2_svg, parse_colour};
+use super::table1::{TableRow, learner_of, table1, timings_md};
 use crate::error::{Error, Result};
+use crate::eval::Tally;
 use crate::pipeline::RunOutput;
+use crate::scenario::Scenario;
 use std::path::Path;
 
 /// Writes `contents` to `path` via `path.part` + rename.
@@ -18,11 +21,43 @@ pub fn write_atomic_bytes(path: &Path, contents: &[u8]) -> Result<()> {
     std::fs::rename(&part, path).map_err(|e| Error::io(path, e))
 }
 
+/// The Table 1 rows of a finished run, in evaluation order.
+pub fn table_rows(scenario: &Scenario, out: &RunOutput) -> Vec<TableRow> {
+    out.evals
+        .iter()
+        .map(|e| TableRow { name: e.row.clone(), learner: learner_of(scenario, &out.policies, &e.row), tally: e.tally.clone() })
+        .collect()
+}
+
 /// `digests.json`, `table1.md` and `timings.md` for a finished run.
-pub fn write_run_dir(dir: &Path, out: &RunOutput, step_cap: u32, threads: usize) -> Result<()> {
+pub fn write_run_dir(dir: &Path, scenario: &Scenario, out: &RunOutput, threads: usize) -> Result<()> {
     let digests = serde_json::to_string_pretty(&out.digests).expect("digests serialise") + "\n";
     write_atomic(&dir.join("digests.json"), &digests)?;
-    let rows: Vec<_> = out.evals.iter().map(|e| (e.row.clone(), e.tally.clone())).collect();
-    write_atomic(&dir.join("table1.md"), &table1(&rows, step_cap))?;
-    write_atomic(&dir.join("timings.md"), &timings_md(&out.timings, threads))
+    write_atomic(&dir.join("table1.md"), &table1(scenario, &table_rows(scenario, out)))?;
+    write_atomic(&dir.join("timings.md"), &timings_md(&out.timings, threads))?;
+    if out.evals.iter().any(|e| e.tally.bins.len() > 1) {
+        let series = figure2_series(scenario, out.evals.iter().map(|e| (e.row.as_str(), &e.tally)));
+        write_atomic(&dir.join("figure2.svg"), &figure2_svg(&series, scenario.evaluation.step_cap))?;
+        write_atomic_bytes(&dir.join("figure2.png"), &figure2_png(&series, scenario.evaluation.step_cap))?;
+    }
+    Ok(())
+}
+
+/// Figure 2's lines: the paper's label and colour where the scenario gives them, else the
+/// row name and the next palette colour.
+pub fn figure2_series<'a>(scenario: &Scenario, rows: impl Iterator<Item = (&'a str, &'a Tally)>) -> Vec<Series<'a>> {
+    let mut next = 0;
+    rows.map(|(name, tally)| {
+        let reference = scenario.evaluation.reference.get(name);
+        let colour = match reference.and_then(|r| r.colour.as_deref()) {
+            Some(c) => parse_colour(c),
+            None => {
+                next += 1;
+                PALETTE[(next - 1) % PALETTE.len()]
+            }
+        };
+        let label = reference.map_or(name.to_string(), |r| format!("{name} ({})", r.label));
+        Series { label, colour, tally }
+    })
+    .collect()
 }

@@ -1,48 +1,109 @@
-//! Table 1 of the paper, for any set of evaluated rows.
+//! Table 1 of the paper, for any set of evaluated rows, with the published row beside each row
+//! the scenario gives a reference for, and the learner behind every row.
 
 use crate::eval::{Tally, wilson};
+use crate::learn::{Policy, PolicySource};
 use crate::pipeline::StageTiming;
+use crate::scenario::{LeafSpec, Scenario};
+use std::collections::BTreeMap;
 use std::fmt::Write;
+
+/// One evaluated row and where its policy came from.
+#[derive(Clone, Debug)]
+pub struct TableRow {
+    pub name: String,
+    pub learner: String,
+    pub tally: Tally,
+}
 
 fn rate(t: &Tally, k: u32) -> String {
     let (lo, hi) = wilson(k, t.episodes);
     format!("{:.2} [{:.2}, {:.2}]", t.percent(k), 100.0 * lo, 100.0 * hi)
 }
 
+fn source(policies: &BTreeMap<String, Policy>, name: &str) -> String {
+    match policies.get(name).map(|p| &p.source) {
+        Some(PolicySource::RobustQ) => "robust Q-learning".into(),
+        Some(PolicySource::RobustCe) => "robust certainty equivalence".into(),
+        Some(PolicySource::Fixed) => "fixed".into(),
+        Some(PolicySource::Mirror { of }) => format!("mirror of {of} ({})", source(policies, of)),
+        None => "?".into(),
+    }
+}
+
+/// What produced a row: a policy's learner, or the tree / replanner over which policy set.
+pub fn learner_of(scenario: &Scenario, policies: &BTreeMap<String, Policy>, row: &str) -> String {
+    // A mirror shares its original's learner; list each learner once.
+    let base = |p: &str| match policies.get(p).map(|p| &p.source) {
+        Some(PolicySource::Mirror { of }) => source(policies, of),
+        _ => source(policies, p),
+    };
+    let set_sources = |set: &str| {
+        let mut kinds: Vec<String> = scenario.policy_sets[set].iter().map(|p| base(p)).collect();
+        kinds.sort();
+        kinds.dedup();
+        kinds.join(", ")
+    };
+    if let Some(t) = scenario.trees.get(row) {
+        let leaf = match &t.leaf {
+            LeafSpec::Bayes => "Bayesian leaf".to_string(),
+            LeafSpec::Rollout { policy, .. } => format!("rollout leaf with {policy}"),
+        };
+        format!("tree D={} over {} ({leaf}; {})", t.depth, t.policy_set, set_sources(&t.policy_set))
+    } else if let Some(r) = scenario.replanners.get(row) {
+        let set = &scenario.trees[&r.tree].policy_set;
+        format!("replanning over {set} with {}'s counts ({})", r.tree, set_sources(set))
+    } else {
+        source(policies, row)
+    }
+}
+
 /// One row per policy: success %, outside %, over % (each with its 95 % Wilson interval), mean
-/// steps of the successes, mean cost ± standard error.
-pub fn table1(rows: &[(String, Tally)], step_cap: u32) -> String {
+/// steps of the successes, mean cost ± standard error, the learner; under a row with a
+/// published reference, the paper's numbers.
+pub fn table1(scenario: &Scenario, rows: &[TableRow]) -> String {
+    let cap = scenario.evaluation.step_cap;
     let mut md = String::new();
     let _ = writeln!(
         md,
-        "| policy | episodes | success % [95% CI] | outside % [95% CI] | {step_cap}-step-over % [95% CI] | mean steps (successes) | mean cost ± se |"
+        "| policy | episodes | success % [95% CI] | outside % [95% CI] | {cap}-step-over % [95% CI] | mean steps (successes) | mean cost ± se | learner |"
     );
-    let _ = writeln!(md, "| --- | ---: | ---: | ---: | ---: | ---: | ---: |");
-    for (name, t) in rows {
+    let _ = writeln!(md, "| --- | ---: | ---: | ---: | ---: | ---: | ---: | --- |");
+    for row in rows {
+        let t = &row.tally;
         let _ = writeln!(
             md,
-            "| {name} | {} | {} | {} | {} | {:.2} | {:.3} ± {:.3} |",
+            "| {} | {} | {} | {} | {} | {:.2} | {:.3} ± {:.3} | {} |",
+            row.name,
             t.episodes,
             rate(t, t.success),
             rate(t, t.outside),
             rate(t, t.over),
             t.mean_steps_success,
             t.mean_cost,
-            t.cost_se
+            t.cost_se,
+            row.learner
         );
+        if let Some(r) = scenario.evaluation.reference.get(&row.name) {
+            let _ = writeln!(
+                md,
+                "| ↳ paper: {} | 50000 | {:.1} | {:.1} | {:.1} | {:.1} | | Hishinuma & Senda 2018, Table 1 |",
+                r.label, r.success_pct, r.outside_pct, r.over_pct, r.mean_steps
+            );
+        }
     }
     md
 }
 
-/// Wall time, transitions, transitions/s and physics steps per transition of every stage.
+/// Wall and CPU time, transitions, transitions/s and physics steps per transition per stage.
 pub fn timings_md(timings: &[StageTiming], threads: usize) -> String {
     let mut md = format!(
-        "Threads: {threads}\n\n| stage | wall s | transitions | transitions/s | physics steps / transition |\n| --- | ---: | ---: | ---: | ---: |\n"
+        "Threads: {threads}\n\n| stage | wall s | CPU s | transitions | transitions/s (wall) | physics steps / transition |\n| --- | ---: | ---: | ---: | ---: | ---: |\n"
     );
     for t in timings {
         let rate = if t.wall_s > 0.0 { t.transitions as f64 / t.wall_s } else { 0.0 };
         let steps = if t.transitions > 0 { t.physics_steps as f64 / t.transitions as f64 } else { 0.0 };
-        let _ = writeln!(md, "| {} | {:.3} | {} | {:.0} | {:.1} |", t.stage, t.wall_s, t.transitions, rate, steps);
+        let _ = writeln!(md, "| {} | {:.3} | {:.2} | {} | {:.0} | {:.1} |", t.stage, t.wall_s, t.cpu_s, t.transitions, rate, steps);
     }
     md
 }

@@ -133,8 +133,22 @@ pub struct LearnerSpec {
     pub step_cap: u32,
     /// Exploration probability, linear in the episode index.
     pub epsilon: Linear,
-    /// Learning rate, linear in the episode index.
+    /// Learning rate, linear in the episode index (plain Q-learning only).
     pub alpha: Linear,
+    pub method: LearnMethod,
+}
+
+/// How a learner turns θ-sampled experience into Q.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum LearnMethod {
+    /// Plain robust Q-learning, the paper's method: one TD update per transition.
+    Q,
+    /// Certainty equivalence (PEG_IN_HOLE.md §2.11): count θ-sampled transitions per
+    /// (s, u, s'), and every `resolve_every` episodes re-solve Q on the estimated model by
+    /// Gauss-Seidel sweeps over visited (s, u) in index order (at most `max_sweeps`, until the
+    /// largest change is below `tolerance`). Unvisited (s, u) stay 0, which keeps exploring.
+    Ce { resolve_every: u32, max_sweeps: u32, tolerance: f64 },
 }
 
 /// A value that moves linearly from `start` (first episode) to `end` (last episode).
@@ -166,6 +180,21 @@ pub struct JTableSpec {
     pub episodes_per_cell: u32,
     pub step_cap: u32,
     pub initial: Initial,
+    /// Added to the cost-to-go of an episode cut at the step cap (the paper counts such a run
+    /// as improper: 1e5 for the peg; 0 keeps the truncated sum).
+    pub truncated_cost: f64,
+    pub fallback: Fallback,
+}
+
+/// The J value of a (policy, cell, state) that no J-table episode visited.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Fallback {
+    /// step cap × step cost: the cost of an episode that never ends (pessimistic).
+    Cap,
+    /// min_u Q(s, u) from the policy's own Q table (a mirror reads its original's table
+    /// mirrored); fixed policies have none and use `cap`.
+    Q,
 }
 
 /// One search tree from the evaluation start s0.
@@ -226,6 +255,34 @@ pub struct EvalSpec {
     /// Edges of the per-θ bins; default: the θ grid's cells.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub bins: Option<Vec<f64>>,
+    /// Which rows and θ values `tenon run` draws in figure1 (peg-in-hole only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub figure1: Option<Figure1Spec>,
+    /// Published numbers to print beside rows of Table 1, by row name.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub reference: BTreeMap<String, ReferenceRow>,
+}
+
+/// Figure 1: one panel per (row, θ).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Figure1Spec {
+    pub policies: Vec<String>,
+    pub theta: Vec<f64>,
+}
+
+/// A published Table 1 row (percentages and mean steps of the successes) and the colour its
+/// policy has in the published figures.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ReferenceRow {
+    pub label: String,
+    pub success_pct: f64,
+    pub outside_pct: f64,
+    pub over_pct: f64,
+    pub mean_steps: f64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub colour: Option<String>,
 }
 
 impl Scenario {

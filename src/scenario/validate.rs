@@ -151,6 +151,13 @@ pub fn validate(s: &Scenario) -> Check {
         positive(&format!("{p}.step_cap"), l.step_cap)?;
         probability(&format!("{p}.epsilon.start"), l.epsilon.start)?;
         probability(&format!("{p}.epsilon.end"), l.epsilon.end)?;
+        if let LearnMethod::Ce { resolve_every, max_sweeps, tolerance } = &l.method {
+            positive(&format!("{p}.method.resolve_every"), *resolve_every)?;
+            positive(&format!("{p}.method.max_sweeps"), *max_sweeps)?;
+            if !(tolerance.is_finite() && *tolerance > 0.0) {
+                return Err(Invalid::at(&format!("{p}.method.tolerance"), "a positive tolerance", tolerance.to_string()));
+            }
+        }
         for (end, v) in [("start", l.alpha.start), ("end", l.alpha.end)] {
             if !(v > 0.0 && v <= 1.0) {
                 return Err(Invalid::at(&format!("{p}.alpha.{end}"), "a learning rate in (0, 1]", v.to_string()));
@@ -172,6 +179,7 @@ pub fn validate(s: &Scenario) -> Check {
         }
     }
     positive("jtables.episodes_per_cell", s.jtables.episodes_per_cell)?;
+    finite("jtables.truncated_cost", s.jtables.truncated_cost)?;
     positive("jtables.step_cap", s.jtables.step_cap)?;
     let sets: BTreeSet<&str> = s.policy_sets.keys().map(String::as_str).collect();
     for (name, t) in &s.trees {
@@ -213,6 +221,23 @@ pub fn validate(s: &Scenario) -> Check {
     }
     if let Some(bins) = &e.bins {
         increasing("evaluation.bins", bins, 2)?;
+    }
+    let evaluated: BTreeSet<&str> = e.policies.iter().map(String::as_str).collect();
+    if let Some(f) = &e.figure1 {
+        for (i, row) in f.policies.iter().enumerate() {
+            known(&format!("evaluation.figure1.policies.{i}"), row, "policy, tree or replanner", &rows)?;
+        }
+        for (i, t) in f.theta.iter().enumerate() {
+            finite(&format!("evaluation.figure1.theta.{i}"), *t)?;
+        }
+    }
+    for (row, reference) in &e.reference {
+        known(&format!("evaluation.reference.{row}"), row, "evaluated row", &evaluated)?;
+        if let Some(c) = &reference.colour
+            && !(c.len() == 7 && c.starts_with('#') && c[1..].chars().all(|h| h.is_ascii_hexdigit()))
+        {
+            return Err(Invalid::at(&format!("evaluation.reference.{row}.colour"), "a colour like \"#d62728\"", format!("`{c}`")));
+        }
     }
     Ok(())
 }

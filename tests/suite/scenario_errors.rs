@@ -37,7 +37,7 @@ fn negative_episode_count() {
 #[test]
 fn policy_set_naming_an_unknown_policy() {
     let e = check_broken("unknown", "M = [\"open-left\"", "M = [\"open-lfet\"");
-    assert_names(&e, 48, "policy_sets.M.0", "found `open-lfet`");
+    assert_names(&e, 49, "policy_sets.M.0", "found `open-lfet`");
 }
 
 #[test]
@@ -49,7 +49,7 @@ fn non_increasing_theta_edges() {
 #[test]
 fn depth_zero_tree() {
     let e = check_broken("depth", "depth = 3", "depth = 0");
-    assert_names(&e, 57, "trees.tree-d3.depth", "a positive count");
+    assert_names(&e, 60, "trees.tree-d3.depth", "a positive count");
 }
 
 #[test]
@@ -61,19 +61,19 @@ fn theta_grid_that_does_not_cover_the_prior() {
 #[test]
 fn typo_in_a_profile_points_at_the_profile() {
     let e = check_broken("profile", "learners.robust.episodes = 5000", "learners.robust.episods = 5000");
-    assert_names(&e, 93, "profiles.ci.learners.robust.episods", "a key that the base scenario sets");
+    assert_names(&e, 96, "profiles.ci.learners.robust.episods", "a key that the base scenario sets");
 }
 
 #[test]
 fn bad_value_from_a_profile_points_at_the_profile() {
     let e = check_broken("profile-neg", "evaluation.episodes = 5000", "evaluation.episodes = -1");
-    assert_names(&e, 98, "profiles.ci.evaluation.episodes", "expected u32");
+    assert_names(&e, 101, "profiles.ci.evaluation.episodes", "expected u32");
 }
 
 #[test]
 fn fixed_policy_with_an_unknown_action() {
     let e = check_broken("action", "[\"listen\", \"open-right\", \"open-left\"]", "[\"listen\", \"open-rihgt\", \"open-left\"]");
-    assert_names(&e, 42, "fixed_policies.listen-then-open.actions.1", "an action (listen, open-left, open-right)");
+    assert_names(&e, 43, "fixed_policies.listen-then-open.actions.1", "an action (listen, open-left, open-right)");
 }
 
 #[test]

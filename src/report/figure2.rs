@@ -1,0 +1,148 @@
+//! Figure 2 of the paper: success rate and mean steps (successes only) against θ, one line per
+//! policy, from the per-θ bins of every evaluated row. SVG with axes and legend; PNG with the
+//! same lines and frames, no text.
+
+use super::raster::{Canvas, Rgb};
+use crate::eval::Tally;
+use std::fmt::Write;
+
+/// One line of the figure.
+pub struct Series<'a> {
+    pub label: String,
+    pub colour: Rgb,
+    pub tally: &'a Tally,
+}
+
+/// Colours for rows without a published one (matplotlib's cycle, minus red and black, which the
+/// paper uses for π^p_4(M2) and π^p_4(M1)).
+pub const PALETTE: [Rgb; 8] =
+    [[31, 119, 180], [255, 127, 14], [44, 160, 44], [148, 103, 189], [140, 86, 75], [227, 119, 194], [127, 127, 127], [23, 190, 207]];
+
+/// "#rrggbb" → RGB (validated by the scenario check).
+pub fn parse_colour(hex: &str) -> Rgb {
+    let byte = |i: usize| u8::from_str_radix(&hex[i..i + 2], 16).unwrap_or(0);
+    [byte(1), byte(3), byte(5)]
+}
+
+const WIDTH: f64 = 920.0;
+const PLOT: [f64; 4] = [70.0, 30.0, 700.0, 300.0]; // left, top, width, height of each plot
+const GAP: f64 = 60.0;
+
+/// (plot index, value range) → pixel mapping for θ (metres) and a value.
+fn to_px(plot: usize, theta: f64, value: f64, x_range: [f64; 2], y_range: [f64; 2]) -> [f64; 2] {
+    let top = PLOT[1] + plot as f64 * (PLOT[3] + GAP);
+    let x = PLOT[0] + (theta - x_range[0]) / (x_range[1] - x_range[0]) * PLOT[2];
+    let y = top + PLOT[3] - (value - y_range[0]) / (y_range[1] - y_range[0]) * PLOT[3];
+    [x, y]
+}
+
+/// Points of one series in one plot: success % (plot 0) or mean steps of successes (plot 1,
+/// bins without a success are skipped).
+fn points(series: &Series<'_>, plot: usize, x_range: [f64; 2], y_range: [f64; 2]) -> Vec<[f64; 2]> {
+    series
+        .tally
+        .bins
+        .iter()
+        .filter(|b| b.episodes > 0 && (plot == 0 || b.success > 0))
+        .map(|b| {
+            let value = if plot == 0 { 100.0 * f64::from(b.success) / f64::from(b.episodes) } else { b.mean_steps_success };
+            to_px(plot, (b.low + b.high) / 2.0, value, x_range, y_range)
+        })
+        .collect()
+}
+
+fn ranges(series: &[Series<'_>], step_cap: u32) -> ([f64; 2], [[f64; 2]; 2]) {
+    let bins = &series[0].tally.bins;
+    let x = [bins.first().map_or(0.0, |b| b.low), bins.last().map_or(1.0, |b| b.high)];
+    (x, [[0.0, 100.0], [0.0, f64::from(step_cap)]])
+}
+
+fn hex(c: Rgb) -> String {
+    format!("#{:02x}{:02x}{:02x}", c[0], c[1], c[2])
+}
+
+pub fn figure2_svg(series: &[Series<'_>], step_cap: u32) -> String {
+    let height = PLOT[1] + 2.0 * PLOT[3] + GAP + 50.0;
+    let (x_range, y_ranges) = ranges(series, step_cap);
+    let mut s = format!(
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{WIDTH}\" height=\"{height}\" viewBox=\"0 0 {WIDTH} {height}\" font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n"
+    );
+    for (plot, (y_range, title)) in y_ranges.iter().zip(["success rate (%)", "mean steps of successes"]).enumerate() {
+        let top = PLOT[1] + plot as f64 * (PLOT[3] + GAP);
+        let _ =
+            writeln!(s, "<rect x=\"{}\" y=\"{top}\" width=\"{}\" height=\"{}\" fill=\"none\" stroke=\"#444\"/>", PLOT[0], PLOT[2], PLOT[3]);
+        let _ = writeln!(
+            s,
+            "<text x=\"18\" y=\"{}\" transform=\"rotate(-90 18 {})\" text-anchor=\"middle\">{title}</text>",
+            top + PLOT[3] / 2.0,
+            top + PLOT[3] / 2.0
+        );
+        for k in 0..=4 {
+            let v = y_range[0] + (y_range[1] - y_range[0]) * f64::from(k) / 4.0;
+            let [_, y] = to_px(plot, x_range[0], v, x_range, *y_range);
+            let _ = writeln!(
+                s,
+                "<line x1=\"{}\" y1=\"{y:.1}\" x2=\"{}\" y2=\"{y:.1}\" stroke=\"#ddd\"/><text x=\"{}\" y=\"{:.1}\" text-anchor=\"end\">{v:.0}</text>",
+                PLOT[0],
+                PLOT[0] + PLOT[2],
+                PLOT[0] - 6.0,
+                y + 4.0
+            );
+        }
+        for k in 0..=8 {
+            let theta = x_range[0] + (x_range[1] - x_range[0]) * f64::from(k) / 8.0;
+            let [x, y] = to_px(plot, theta, y_range[0], x_range, *y_range);
+            let _ = writeln!(s, "<text x=\"{x:.1}\" y=\"{:.1}\" text-anchor=\"middle\">{:.1}</text>", y + 16.0, theta * 1e3);
+        }
+        for series in series {
+            let pts: Vec<String> = points(series, plot, x_range, *y_range).iter().map(|[x, y]| format!("{x:.1},{y:.1}")).collect();
+            let _ = writeln!(
+                s,
+                "<polyline points=\"{}\" fill=\"none\" stroke=\"{}\" stroke-width=\"1.8\"/>",
+                pts.join(" "),
+                hex(series.colour)
+            );
+        }
+    }
+    let _ = writeln!(s, "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">θ (mm)</text>", PLOT[0] + PLOT[2] / 2.0, height - 8.0);
+    for (i, series) in series.iter().enumerate() {
+        let y = PLOT[1] + 10.0 + 20.0 * i as f64;
+        let x = PLOT[0] + PLOT[2] + 16.0;
+        let _ = writeln!(
+            s,
+            "<line x1=\"{x}\" y1=\"{y}\" x2=\"{}\" y2=\"{y}\" stroke=\"{}\" stroke-width=\"3\"/><text x=\"{}\" y=\"{}\">{}</text>",
+            x + 22.0,
+            hex(series.colour),
+            x + 28.0,
+            y + 4.0,
+            series.label
+        );
+    }
+    s + "</svg>\n"
+}
+
+pub fn figure2_png(series: &[Series<'_>], step_cap: u32) -> Vec<u8> {
+    let height = PLOT[1] + 2.0 * PLOT[3] + GAP + 50.0;
+    let (x_range, y_ranges) = ranges(series, step_cap);
+    let mut canvas = Canvas::new(WIDTH as u32, height as u32, [255; 3]);
+    for (plot, y_range) in y_ranges.iter().enumerate() {
+        let top = PLOT[1] + plot as f64 * (PLOT[3] + GAP);
+        for k in 0..=4 {
+            let [_, y] = to_px(plot, x_range[0], y_range[0] + (y_range[1] - y_range[0]) * f64::from(k) / 4.0, x_range, *y_range);
+            canvas.line([PLOT[0], y], [PLOT[0] + PLOT[2], y], 1.0, [221; 3]);
+        }
+        for series in series {
+            for pair in points(series, plot, x_range, *y_range).windows(2) {
+                canvas.line(pair[0], pair[1], 1.8, series.colour);
+            }
+        }
+        let frame = [[PLOT[0], top], [PLOT[0] + PLOT[2], top], [PLOT[0] + PLOT[2], top + PLOT[3]], [PLOT[0], top + PLOT[3]]];
+        canvas.outline(&frame, 1.0, [68; 3]);
+    }
+    for (i, series) in series.iter().enumerate() {
+        let y = PLOT[1] + 10.0 + 20.0 * i as f64;
+        let x = PLOT[0] + PLOT[2] + 16.0;
+        canvas.line([x, y], [x + 22.0, y], 3.0, series.colour);
+    }
+    canvas.to_png()
+}
