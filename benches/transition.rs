@@ -1,33 +1,17 @@
-//! Peg-in-hole transitions per second on one core, from realistic states: a random walk from
-//! training starts with P(down) = 0.4, as in PEG_IN_HOLE.md Appendix A. Prints physics steps
-//! per transition too.
+//! Peg-in-hole transitions per second on one core, from realistic states (`PegInHole::random_walk`:
+//! training starts, P(down) = 0.4, as in PEG_IN_HOLE.md Appendix A). Prints physics steps per
+//! transition too.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use std::path::Path;
-use tenon::model::peg_in_hole::DOWN;
-use tenon::model::{Model, Outcome, PegInHole, PegState};
+use tenon::model::{Model, PegInHole, PegState};
 use tenon::rng::Stream;
-use tenon::scenario::{Initial, ModelSpec};
+use tenon::scenario::ModelSpec;
 
 const SAMPLES: usize = 200;
 
 fn workload(m: &PegInHole) -> Vec<(f64, PegState, u32)> {
-    let mut rng = Stream::derive(11, "bench", "walk", 0);
-    let mut out = Vec::with_capacity(SAMPLES);
-    let mut theta = rng.uniform_in(-0.002, 0.002);
-    let mut x = m.initial(Initial::Train, theta, &mut rng);
-    while out.len() < SAMPLES {
-        let action = if rng.bernoulli(0.4) { DOWN } else { [0, 2, 3, 4, 5][rng.below(5) as usize] };
-        out.push((theta, x.clone(), action));
-        let tr = m.step(theta, &x, action, &mut rng);
-        if tr.outcome == Outcome::Running && out.len() % 40 != 0 {
-            x = tr.next;
-        } else {
-            theta = rng.uniform_in(-0.002, 0.002);
-            x = m.initial(Initial::Train, theta, &mut rng);
-        }
-    }
-    out
+    m.random_walk(SAMPLES, 11).into_iter().map(|(theta, x, action, _)| (theta, x, action)).collect()
 }
 
 fn transition(c: &mut Criterion) {

@@ -270,6 +270,31 @@ impl PegInHole {
     }
 }
 
+impl PegInHole {
+    /// `n` realistic transitions for tests and benchmarks: a random walk from training starts
+    /// with P(down) = 0.4 and the other actions sharing the rest (Appendix A's driver), θ and the
+    /// start redrawn every 40 transitions or at a terminal outcome. Returns (θ, state, action,
+    /// next state) for each.
+    pub fn random_walk(&self, n: usize, seed: u64) -> Vec<(f64, PegState, u32, PegState)> {
+        let mut rng = Stream::derive(seed, "peg", "random-walk", 0);
+        let mut out = Vec::with_capacity(n);
+        let mut theta = rng.uniform_in(-0.002, 0.002);
+        let mut x = self.initial(Initial::Train, theta, &mut rng);
+        while out.len() < n {
+            let action = if rng.bernoulli(0.4) { DOWN } else { [UP, LEFT, RIGHT, CW, CCW][rng.below(5) as usize] };
+            let tr = self.step(theta, &x, action, &mut rng);
+            out.push((theta, x.clone(), action, tr.next.clone()));
+            if tr.outcome == Outcome::Running && out.len() % 40 != 0 {
+                x = tr.next;
+            } else {
+                theta = rng.uniform_in(-0.002, 0.002);
+                x = self.initial(Initial::Train, theta, &mut rng);
+            }
+        }
+        out
+    }
+}
+
 /// The reference force-feedback controller on the continuous readings (PEG_IN_HOLE.md §2.13):
 /// push down until the torque shows which side the support is on, slide toward the hole (away
 /// from the support), and push down again once the torque has gone. Reaches the goal for every θ

@@ -88,24 +88,8 @@ fn a_force_feedback_policy_reaches_the_goal_for_every_theta() {
     }
 }
 
-/// A realistic random walk: training starts, P(down) = 0.4, the rest spread over the others.
 fn random_transitions(m: &PegInHole, n: usize) -> Vec<(f64, PegState, u32, PegState)> {
-    let mut rng = Stream::derive(7, "test", "walk", 0);
-    let mut out = Vec::with_capacity(n);
-    let mut theta = rng.uniform_in(-0.002, 0.002);
-    let mut x = m.initial(Initial::Train, theta, &mut rng);
-    while out.len() < n {
-        let action = if rng.bernoulli(0.4) { DOWN } else { [0, 2, 3, 4, 5][rng.below(5) as usize] };
-        let tr = m.step(theta, &x, action, &mut rng);
-        out.push((theta, x.clone(), action, tr.next.clone()));
-        if tr.outcome == Outcome::Running && out.len() % 40 != 0 {
-            x = tr.next;
-        } else {
-            theta = rng.uniform_in(-0.002, 0.002);
-            x = m.initial(Initial::Train, theta, &mut rng);
-        }
-    }
-    out
+    m.random_walk(n, 7)
 }
 
 fn bits(x: &PegState) -> Vec<u64> {
@@ -132,7 +116,7 @@ fn logged_transitions_rerun_bit_identical_and_the_trajectory_digest_is_pinned() 
     assert_eq!(digest, PINNED_WALK_DIGEST, "the physics moved: a rapier, parry or model change must be deliberate");
 }
 
-const PINNED_WALK_DIGEST: &str = "e871c8d3f9f66a400159dd04d069e676690c44e44774e3bab56f979013384cb6";
+const PINNED_WALK_DIGEST: &str = "086ff5063bcfd39316136f11acdbf8926b52f543a8269b8699fdfb1337f9d89a";
 
 fn near_edge(m: &PegInHole, x: &PegState) -> bool {
     let margins = [5e-5, 5e-5, 0.05f64.to_radians(), 0.02, 0.05, 5e-4];
