@@ -20,11 +20,11 @@ fn transition(c: &mut Criterion) {
     let m = PegInHole::new(p, s.state_grid.as_ref().unwrap(), &s.costs);
     let work = workload(&m);
     let mut rng = Stream::derive(0, "bench", "step", 0);
-    let before = m.physics_steps();
+    let before = m.work().physics_steps;
     for (theta, x, action) in &work {
         m.step(*theta, x, *action, &mut rng);
     }
-    let steps = (m.physics_steps() - before) as f64 / SAMPLES as f64;
+    let steps = (m.work().physics_steps - before) as f64 / SAMPLES as f64;
     eprintln!("peg_in_hole: {steps:.1} physics steps per transition over {SAMPLES} transitions");
     let mut group = c.benchmark_group("transition");
     group.throughput(Throughput::Elements(SAMPLES as u64));

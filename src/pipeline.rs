@@ -26,6 +26,8 @@ pub struct StageTiming {
     pub transitions: u64,
     /// Physics steps the model simulated in the stage (0 for models without physics).
     pub physics_steps: u64,
+    /// Transitions of the stage that hit the model's hold cap.
+    pub hold_caps: u64,
     /// CPU time of the whole process during the stage (all threads).
     pub cpu_s: f64,
 }
@@ -278,12 +280,12 @@ pub fn process_cpu_seconds() -> f64 {
 struct Clock {
     start: Instant,
     cpu_s: f64,
-    physics_steps: u64,
+    work: crate::model::Work,
 }
 
 impl Clock {
     fn start<M: Model>(model: &M) -> Clock {
-        Clock { start: Instant::now(), cpu_s: process_cpu_seconds(), physics_steps: model.physics_steps() }
+        Clock { start: Instant::now(), cpu_s: process_cpu_seconds(), work: model.work() }
     }
 }
 
@@ -292,7 +294,8 @@ fn timing<M: Model>(out: &mut RunOutput, model: &M, stage: &str, clock: Clock, t
         stage: stage.into(),
         wall_s: clock.start.elapsed().as_secs_f64(),
         transitions,
-        physics_steps: model.physics_steps() - clock.physics_steps,
+        physics_steps: model.work().physics_steps - clock.work.physics_steps,
+        hold_caps: model.work().hold_caps - clock.work.hold_caps,
         cpu_s: process_cpu_seconds() - clock.cpu_s,
     });
 }

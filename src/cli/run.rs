@@ -81,6 +81,7 @@ pub fn run(args: RunArgs) -> Result<()> {
         wall_s: clock.elapsed().as_secs_f64(),
         transitions: out.timings.iter().map(|t| t.transitions).sum(),
         physics_steps: out.timings.iter().map(|t| t.physics_steps).sum(),
+        hold_caps: out.timings.iter().map(|t| t.hold_caps).sum(),
         cpu_s: crate::pipeline::process_cpu_seconds(),
     });
     write_run_dir(&dir, &scenario, &out, threads)?;

@@ -74,10 +74,10 @@ pub trait Model: Sync {
     /// One transition. Deterministic models ignore `rng`.
     fn step(&self, theta: f64, x: &Self::State, action: u32, rng: &mut Stream) -> Transition<Self::State>;
 
-    /// Physics steps simulated so far by this model instance (0 for models without physics).
-    /// For the timings table only: it observes, it never feeds a result.
-    fn physics_steps(&self) -> u64 {
-        0
+    /// Work done so far by this model instance (zeros for models without physics). For the
+    /// timings table only: it observes, it never feeds a result.
+    fn work(&self) -> Work {
+        Work::default()
     }
 
     /// The mirror image of an action, if the model declares a mirror map.
@@ -89,6 +89,15 @@ pub trait Model: Sync {
     fn mirror_state(&self, _s: u32) -> Option<u32> {
         None
     }
+}
+
+/// A model's running totals, read before and after each stage.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Work {
+    /// Physics steps simulated by transitions.
+    pub physics_steps: u64,
+    /// Transitions that hit the hold cap instead of coming to rest by the stationarity rule.
+    pub hold_caps: u64,
 }
 
 /// The discrete outcome of a transition: the next discrete state, or GOAL / OUTSIDE.

@@ -9,7 +9,7 @@
 //! logged transition can be re-run on its own.
 
 use super::wrist::{TipPose, Wrist};
-use super::{Model, Outcome, Transition};
+use super::{Model, Outcome, Transition, Work};
 use crate::grid::StateGrid;
 use crate::rng::Stream;
 use crate::scenario::{Costs, Initial, PegParams, StateGridSpec};
@@ -54,9 +54,10 @@ pub struct PegInHole {
     params: IntegrationParameters,
     /// s0, computed once: it hangs far from the workpiece, so it does not depend on θ.
     start: PegState,
-    /// Physics steps taken by transitions (not by hanging starts), for the timings table; an
-    /// integer sum, the same for any order.
+    /// Physics steps taken by transitions (not by hanging starts), and transitions that hit the
+    /// hold cap, for the timings table; integer sums, the same for any order.
     steps_taken: AtomicU64,
+    hold_caps: AtomicU64,
 }
 
 fn tip(a: &[f64; 3]) -> TipPose {
@@ -94,6 +95,7 @@ impl PegInHole {
             params,
             start: PegState { peg: [0.0; 3], hand: [0.0; 3], wrench: [0.0; 3], physics_steps: 0, hold_capped: false },
             steps_taken: AtomicU64::new(0),
+            hold_caps: AtomicU64::new(0),
         };
         model.start = model.hang(0.0, p.start_hand_m_m_rad);
         model
@@ -266,6 +268,7 @@ impl PegInHole {
         let cap = (self.p.hold_cap_s / self.p.dt_s).round() as u32;
         let (held, capped) = self.hold(&mut world, handle, &tip(&to), cap);
         self.steps_taken.fetch_add(u64::from(ramp_steps + held), Ordering::Relaxed);
+        self.hold_caps.fetch_add(u64::from(capped), Ordering::Relaxed);
         self.state_at_rest(&world, handle, to, ramp_steps + held, capped)
     }
 }
@@ -356,8 +359,8 @@ impl Model for PegInHole {
         Transition { next, outcome, cost }
     }
 
-    fn physics_steps(&self) -> u64 {
-        self.steps_taken.load(Ordering::Relaxed)
+    fn work(&self) -> Work {
+        Work { physics_steps: self.steps_taken.load(Ordering::Relaxed), hold_caps: self.hold_caps.load(Ordering::Relaxed) }
     }
 
     fn mirror_action(&self, action: u32) -> Option<u32> {

@@ -95,15 +95,20 @@ pub fn table1(scenario: &Scenario, rows: &[TableRow]) -> String {
     md
 }
 
-/// Wall and CPU time, transitions, transitions/s and physics steps per transition per stage.
+/// Wall and CPU time, transitions, transitions/s, physics steps per transition and hold-cap
+/// hits per stage.
 pub fn timings_md(timings: &[StageTiming], threads: usize) -> String {
     let mut md = format!(
-        "Threads: {threads}\n\n| stage | wall s | CPU s | transitions | transitions/s (wall) | physics steps / transition |\n| --- | ---: | ---: | ---: | ---: | ---: |\n"
+        "Threads: {threads}\n\n| stage | wall s | CPU s | transitions | transitions/s (wall) | physics steps / transition | hold caps |\n| --- | ---: | ---: | ---: | ---: | ---: | ---: |\n"
     );
     for t in timings {
         let rate = if t.wall_s > 0.0 { t.transitions as f64 / t.wall_s } else { 0.0 };
         let steps = if t.transitions > 0 { t.physics_steps as f64 / t.transitions as f64 } else { 0.0 };
-        let _ = writeln!(md, "| {} | {:.3} | {:.2} | {} | {:.0} | {:.1} |", t.stage, t.wall_s, t.cpu_s, t.transitions, rate, steps);
+        let _ = writeln!(
+            md,
+            "| {} | {:.3} | {:.2} | {} | {:.0} | {:.1} | {} |",
+            t.stage, t.wall_s, t.cpu_s, t.transitions, rate, steps, t.hold_caps
+        );
     }
     md
 }
