@@ -89,6 +89,9 @@ fn relocate(bad: Invalid, overridden: &[Vec<String>]) -> Invalid {
 /// serde's "X, expected Y" as (found, expected).
 fn split_message(message: &str) -> (String, String) {
     let message = message.trim();
+    if let Some(field) = message.strip_prefix("missing field ") {
+        return ("no such key".to_string(), format!("the required key {field}"));
+    }
     match message.split_once(", expected ") {
         Some((found, expected)) => (found.to_string(), expected.to_string()),
         None => (message.to_string(), "valid TOML for a tenon scenario".to_string()),

@@ -82,3 +82,9 @@ fn unknown_profile_is_a_usage_error() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("no profile `huge` (the file has: ci, paper, quick)"));
 }
+
+#[test]
+fn a_missing_required_key_is_named() {
+    let e = check_broken("missing", "truncated_cost = 0.0\n", "");
+    assert_names(&e, 51, "jtables", "expected the required key `truncated_cost`, found no such key");
+}
