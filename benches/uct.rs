@@ -39,6 +39,7 @@ fn bench_tree<M: Model>(c: &mut Criterion, label: &str, model: &M, s: &Scenario,
                 spec: &s.jtables,
                 step_cost: s.costs.step,
                 q_fallback: None,
+                tick: &|_| {},
                 seed: s.seed,
             })
         })
@@ -60,6 +61,7 @@ fn bench_tree<M: Model>(c: &mut Criterion, label: &str, model: &M, s: &Scenario,
                 rollout: None,
                 root: model.initial(s.evaluation.start, 0.0, &mut Stream::derive(0, "bench", "root", 0)),
                 seed: s.seed,
+                tick: &|_| {},
             };
             search(&input, &mut Buffer::new(None))
         })

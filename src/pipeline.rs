@@ -5,7 +5,7 @@
 //! after each stage, in a fixed order; the recorder never feeds back.
 
 use crate::codec;
-use crate::eval::{EvalOutput, evaluate};
+use crate::eval::{EvalJob, EvalOutput, evaluate};
 use crate::grid::ThetaGrid;
 use crate::learn::{Controller, JTable, JTableInput, LearnOutput, Policy, estimate_jtable, fixed_policy, learn, mirror_policy};
 use crate::model::{Model, WithModel};
@@ -75,14 +75,14 @@ pub fn run<M: Model>(model: &M, scenario: &Scenario, level: Option<Level>, rec: 
 
     // Learn: learners in parallel, each sequential in its episodes.
     let clock = Clock::start(model);
-    progress.stage("learn", scenario.learners.len() as u64);
+    let tick = |n: u64| progress.advance(n);
+    progress.stage("learn", scenario.learners.values().map(|l| u64::from(l.episodes)).sum());
     let learned: Vec<(String, LearnOutput, Buffer)> = scenario
         .learners
         .par_iter()
         .map(|(name, spec)| {
             let mut buffer = Buffer::new(level);
-            let output = learn(model, name, spec, seed, &mut buffer);
-            progress.advance(1);
+            let output = learn(model, name, spec, seed, &mut buffer, &tick);
             (name.clone(), output, buffer)
         })
         .collect();
@@ -119,7 +119,7 @@ pub fn run<M: Model>(model: &M, scenario: &Scenario, level: Option<Level>, rec: 
         names.dedup();
         names
     };
-    progress.stage("jtables", needed.len() as u64);
+    progress.stage("jtables", (needed.len() * theta_grid.cells()) as u64);
     let mut transitions = 0;
     for name in needed {
         let q_fallback = match scenario.jtables.fallback {
@@ -129,6 +129,7 @@ pub fn run<M: Model>(model: &M, scenario: &Scenario, level: Option<Level>, rec: 
         let table = estimate_jtable(&JTableInput {
             model,
             q_fallback: q_fallback.as_deref(),
+            tick: &tick,
             policy: &out.policies[name],
             prior: &scenario.theta.prior,
             theta_grid: &theta_grid,
@@ -146,7 +147,6 @@ pub fn run<M: Model>(model: &M, scenario: &Scenario, level: Option<Level>, rec: 
             );
         }
         out.jtables.insert(name.clone(), table);
-        progress.advance(1);
     }
     progress.finish_stage();
     rec.boundary();
@@ -154,7 +154,7 @@ pub fn run<M: Model>(model: &M, scenario: &Scenario, level: Option<Level>, rec: 
 
     // Trees: in parallel, each sequential in its simulations.
     let clock = Clock::start(model);
-    progress.stage("plan", scenario.trees.len() as u64);
+    progress.stage("plan", scenario.trees.values().map(|t| u64::from(t.simulations)).sum());
     let grown: Vec<(String, Tree, u64, Buffer)> = scenario
         .trees
         .par_iter()
@@ -175,9 +175,9 @@ pub fn run<M: Model>(model: &M, scenario: &Scenario, level: Option<Level>, rec: 
                 },
                 root: model.initial(scenario.evaluation.start, 0.0, &mut rng),
                 seed,
+                tick: &tick,
             };
             let (tree, n) = search(&input, &mut buffer);
-            progress.advance(1);
             (name.clone(), tree, n, buffer)
         })
         .collect();
@@ -199,9 +199,9 @@ pub fn run<M: Model>(model: &M, scenario: &Scenario, level: Option<Level>, rec: 
     let spec = &scenario.evaluation;
     let mut transitions = 0;
     for row in &spec.policies {
-        progress.stage(&format!("eval {row}"), 1);
-        let (output, buffers) = evaluate(model, row, || controller_for(scenario, &out, &theta_grid, row), spec, &bins, seed, level);
-        progress.advance(1);
+        progress.stage(&format!("eval {row}"), u64::from(spec.episodes));
+        let job = EvalJob { spec, bins: &bins, seed, level, tick: &tick };
+        let (output, buffers) = evaluate(model, row, || controller_for(scenario, &out, &theta_grid, row), &job);
         progress.finish_stage();
         for buffer in buffers {
             drain(rec, buffer);

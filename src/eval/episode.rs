@@ -91,6 +91,19 @@ fn run_episode<M: Model, C: Controller>(
     EpisodeResult { theta, steps, cost, outcome }
 }
 
+/// The settings every row of one evaluation shares.
+#[derive(Clone, Copy)]
+pub struct EvalJob<'a> {
+    pub spec: &'a EvalSpec,
+    /// Edges of the per-θ bins.
+    pub bins: &'a [f64],
+    pub seed: u64,
+    /// `None`: keep no records.
+    pub level: Option<Level>,
+    /// Called with the episodes done after each chunk.
+    pub tick: crate::learn::Tick<'a>,
+}
+
 /// Evaluates one row. `controller` builds a fresh controller per job (controllers hold
 /// per-episode state; `begin` resets it). Jobs are index ranges; results and records are merged
 /// in index order.
@@ -98,11 +111,9 @@ pub fn evaluate<M: Model, C: Controller, F: Fn() -> C + Sync>(
     model: &M,
     row: &str,
     controller: F,
-    spec: &EvalSpec,
-    bins: &[f64],
-    seed: u64,
-    level: Option<Level>,
+    job: &EvalJob<'_>,
 ) -> (EvalOutput, Vec<Buffer>) {
+    let EvalJob { spec, bins, seed, level, tick } = *job;
     let jobs: Vec<(Vec<EpisodeResult>, Buffer)> = (0..spec.episodes.div_ceil(CHUNK))
         .into_par_iter()
         .map(|job| {
@@ -110,6 +121,7 @@ pub fn evaluate<M: Model, C: Controller, F: Fn() -> C + Sync>(
             let mut buffer = Buffer::new(level);
             let end = ((job + 1) * CHUNK).min(spec.episodes);
             let results = (job * CHUNK..end).map(|k| run_episode(model, &mut ctl, row, spec, seed, k, &mut buffer)).collect();
+            tick(u64::from(end - job * CHUNK));
             (results, buffer)
         })
         .collect();

@@ -48,6 +48,8 @@ pub struct JTableInput<'a, M: Model> {
     /// Per-state fallback values (min_u Q(s, u)) when the scenario asks for `q` and the policy
     /// has a Q table; `None` uses the cap fallback.
     pub q_fallback: Option<&'a [f64]>,
+    /// Called with 1 after each θ cell.
+    pub tick: super::Tick<'a>,
     pub seed: u64,
 }
 
@@ -103,7 +105,14 @@ fn estimate_cell<M: Model>(input: &JTableInput<'_, M>, cell: usize, fallback: f6
 pub fn estimate_jtable<M: Model>(input: &JTableInput<'_, M>) -> JTable {
     use rayon::prelude::*;
     let fallback = f64::from(input.spec.step_cap) * input.step_cost;
-    let rows: Vec<_> = (0..input.theta_grid.cells()).into_par_iter().map(|cell| estimate_cell(input, cell, fallback)).collect();
+    let rows: Vec<_> = (0..input.theta_grid.cells())
+        .into_par_iter()
+        .map(|cell| {
+            let row = estimate_cell(input, cell, fallback);
+            (input.tick)(1);
+            row
+        })
+        .collect();
     let mut table = JTable {
         policy: input.policy.name.clone(),
         cells: input.theta_grid.cells() as u32,

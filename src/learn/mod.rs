@@ -9,7 +9,7 @@ mod robust_q;
 pub use certainty_equivalence::CertaintyEquivalence;
 pub use jtable::{JTable, JTableInput, estimate_jtable};
 pub use policy::{Controller, Policy, PolicySource, fixed_policy, greedy_actions, mirror_policy};
-pub use robust_q::{LearnOutput, QTable, TemporalDifference, Update, learn};
+pub use robust_q::{LearnOutput, QTable, TemporalDifference, Tick, Update, learn};
 
 use crate::model::{Model, Outcome, observe};
 use crate::rng::Stream;

@@ -89,15 +89,27 @@ impl Update for TemporalDifference {
     }
 }
 
+/// Progress callback: called with a number of units done (episodes, simulations, cells).
+pub type Tick<'a> = &'a (dyn Fn(u64) + Sync);
+
 /// Runs the learner `name`: plain Q-learning or certainty equivalence, per its `method`.
-pub fn learn<M: Model>(model: &M, name: &str, spec: &LearnerSpec, seed: u64, rec: &mut impl Recorder) -> LearnOutput {
-    match &spec.method {
-        LearnMethod::Q => explore(model, name, spec, seed, rec, PolicySource::RobustQ, TemporalDifference),
+/// `tick(1)` after every episode.
+pub fn learn<M: Model>(model: &M, name: &str, spec: &LearnerSpec, seed: u64, rec: &mut impl Recorder, tick: Tick<'_>) -> LearnOutput {
+    let (source, update): (PolicySource, Box<dyn Update>) = match &spec.method {
+        LearnMethod::Q => (PolicySource::RobustQ, Box::new(TemporalDifference)),
         LearnMethod::Ce { resolve_every, max_sweeps, tolerance } => {
-            let update = CertaintyEquivalence::new(*resolve_every, *max_sweeps, *tolerance);
-            explore(model, name, spec, seed, rec, PolicySource::RobustCe, update)
+            (PolicySource::RobustCe, Box::new(CertaintyEquivalence::new(*resolve_every, *max_sweeps, *tolerance)))
         }
-    }
+    };
+    explore(model, Episodes { name, spec, seed, tick }, rec, source, update)
+}
+
+/// What the episode loop needs to know besides the model.
+struct Episodes<'a> {
+    name: &'a str,
+    spec: &'a LearnerSpec,
+    seed: u64,
+    tick: Tick<'a>,
 }
 
 /// The shared episode loop. Episode `k` uses its own stream (seed, "learn", name, k); θ from
@@ -105,13 +117,12 @@ pub fn learn<M: Model>(model: &M, name: &str, spec: &LearnerSpec, seed: u64, rec
 /// order because each reads the Q table the previous ones left.
 fn explore<M: Model>(
     model: &M,
-    name: &str,
-    spec: &LearnerSpec,
-    seed: u64,
+    job: Episodes<'_>,
     rec: &mut impl Recorder,
     source: PolicySource,
-    mut update: impl Update,
+    mut update: Box<dyn Update + '_>,
 ) -> LearnOutput {
+    let Episodes { name, spec, seed, tick } = job;
     let actions = model.actions().len() as u32;
     let mut q = QTable::new(model.num_states(), actions);
     let mut transitions = 0u64;
@@ -147,6 +158,7 @@ fn explore<M: Model>(
             x = tr.next;
         }
         update.episode_end(&mut q, episode, episode + 1 == spec.episodes);
+        tick(1);
         if rec.wants(Level::Episodes) {
             rec.push(
                 &episode_topic,

@@ -27,6 +27,8 @@ pub struct SearchInput<'a, M: Model> {
     /// The true continuous start state.
     pub root: M::State,
     pub seed: u64,
+    /// Called with the simulations done, every 1,024 and at the end.
+    pub tick: crate::learn::Tick<'a>,
 }
 
 /// UCT's choice at `node`: an untried action first (lowest index), else
@@ -95,6 +97,9 @@ pub fn search<M: Model>(input: &SearchInput<'_, M>, rec: &mut impl Recorder) -> 
     let mut transitions = 0u64;
     let mut path: Vec<(u32, u32, f64, u32)> = Vec::with_capacity(spec.depth as usize);
     for k in 0..spec.simulations {
+        if k % 1024 == 1023 {
+            (input.tick)(1024);
+        }
         let mut rng = Stream::derive(input.seed, "plan", input.name, u64::from(k));
         let theta = grid::sample(input.prior, &mut rng);
         let cell = input.theta_grid.cell_of(theta);
@@ -147,5 +152,6 @@ pub fn search<M: Model>(input: &SearchInput<'_, M>, rec: &mut impl Recorder) -> 
             );
         }
     }
+    (input.tick)(u64::from(spec.simulations % 1024));
     (tree, transitions)
 }
