@@ -23,7 +23,9 @@ impl Progress for Bars {
         }
         let bar = ProgressBar::new(total).with_message(name.to_string());
         bar.set_style(
-            ProgressStyle::with_template("{msg:>16} [{bar:40}] {pos}/{len} {elapsed_precise} eta {eta}").expect("template").progress_chars("=> "),
+            ProgressStyle::with_template("{msg:>16} [{bar:40}] {pos}/{len} {elapsed_precise} eta {eta}")
+                .expect("template")
+                .progress_chars("=> "),
         );
         *self.bar.lock().expect("progress lock") = Some(bar);
     }

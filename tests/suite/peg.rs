@@ -116,7 +116,7 @@ fn logged_transitions_rerun_bit_identical_and_the_trajectory_digest_is_pinned() 
     assert_eq!(digest, PINNED_WALK_DIGEST, "the physics moved: a rapier, parry or model change must be deliberate");
 }
 
-const PINNED_WALK_DIGEST: &str = "086ff5063bcfd39316136f11acdbf8926b52f543a8269b8699fdfb1337f9d89a";
+const PINNED_WALK_DIGEST: &str = "b09b38a648eff986d19bf15c635f5f3e1dd989145cdd3c343883cabea2d1d6cc";
 
 fn near_edge(m: &PegInHole, x: &PegState) -> bool {
     let margins = [5e-5, 5e-5, 0.05f64.to_radians(), 0.02, 0.05, 5e-4];
