@@ -71,7 +71,7 @@ impl WithModel for View<'_> {
                 .cloned()
                 .ok_or_else(|| Error::Usage("the run has no trees".into()))?,
         };
-        let tree = self.log.tree(self.scenario, model.num_states())(&name)?;
+        let tree = self.log.tree(self.scenario, model.num_states(), &name)?;
         let spec = &self.scenario.trees[&name];
         let set = &self.scenario.policy_sets[&spec.policy_set];
         let jtables = match spec.leaf {

@@ -60,63 +60,60 @@ impl RunLog {
     }
 
     /// Tree `name` rebuilt from its `/plan/<name>/node` records (logged at every level).
-    pub fn tree(&self, scenario: &crate::Scenario, states: u32) -> impl Fn(&str) -> Result<crate::plan::Tree> + '_ {
-        let scenario = scenario.clone();
-        move |name: &str| {
-            let spec = scenario.trees.get(name).ok_or_else(|| {
-                Error::Usage(format!(
-                    "no tree `{name}` in this run (it has: {})",
-                    scenario.trees.keys().cloned().collect::<Vec<_>>().join(", ")
-                ))
-            })?;
-            let topic = format!("/plan/{name}/node");
-            let nodes = self.messages(&topic);
-            if nodes.is_empty() {
-                return Err(Error::Usage(format!("the run has no {topic} records")));
-            }
-            let cells = scenario.theta.grid.edges.len() as u32 - 1;
-            let root_outcome: u32 = field(&nodes[0], "outcome", &topic)?;
-            let edges0: Vec<serde_json::Value> = field(&nodes[0], "edges", &topic)?;
-            let actions = edges0.len() as u32;
-            let mut tree = crate::plan::Tree::new(actions, cells, states, spec.depth, spec.dirichlet_e, spec.condition, root_outcome);
-            for (i, node) in nodes.iter().enumerate() {
-                let id = i as u32;
-                if id > 0 {
-                    let parent: u32 = field(node, "parent", &topic)?;
-                    let action: u32 = field(node, "action", &topic)?;
-                    let outcome: u32 = field(node, "outcome", &topic)?;
-                    let (child, _) = tree.child_or_insert(parent, action, outcome);
-                    if child != id {
-                        return Err(Error::Usage(format!("{topic}: node {id} is out of creation order")));
-                    }
-                }
-                let arrivals: Vec<u32> = field(node, "arrivals", &topic)?;
-                tree.arrivals[i * cells as usize..(i + 1) * cells as usize].copy_from_slice(&arrivals);
-                let edges: Vec<serde_json::Value> = field(node, "edges", &topic)?;
-                for (u, edge) in edges.iter().enumerate() {
-                    let e = tree.edge(id, u as u32);
-                    tree.edge_n[e] = field(edge, "n", &topic)?;
-                    tree.edge_q[e] = field(edge, "q", &topic)?;
-                    let total: Vec<u32> = field(edge, "theta_total", &topic)?;
-                    tree.edge_total[e * cells as usize..(e + 1) * cells as usize].copy_from_slice(&total);
-                }
-            }
-            if spec.condition == crate::scenario::Condition::State {
-                for id in 1..tree.len() {
-                    let parent = tree.parent[id as usize];
-                    let key = (tree.outcome[parent as usize], tree.action[id as usize]);
-                    let arrivals = tree.arrivals[id as usize * cells as usize..(id as usize + 1) * cells as usize].to_vec();
-                    let pooled = tree.pooled.entry(key).or_default();
-                    pooled.total.resize(cells as usize, 0);
-                    let row = pooled.by_outcome.entry(tree.outcome[id as usize]).or_insert_with(|| vec![0; cells as usize]);
-                    for (i, a) in arrivals.iter().enumerate() {
-                        pooled.total[i] += a;
-                        row[i] += a;
-                    }
-                }
-            }
-            Ok(tree)
+    pub fn tree(&self, scenario: &crate::Scenario, states: u32, name: &str) -> Result<crate::plan::Tree> {
+        let spec = scenario.trees.get(name).ok_or_else(|| {
+            Error::Usage(format!(
+                "no tree `{name}` in this run (it has: {})",
+                scenario.trees.keys().cloned().collect::<Vec<_>>().join(", ")
+            ))
+        })?;
+        let topic = format!("/plan/{name}/node");
+        let nodes = self.messages(&topic);
+        if nodes.is_empty() {
+            return Err(Error::Usage(format!("the run has no {topic} records")));
         }
+        let cells = scenario.theta.grid.edges.len() as u32 - 1;
+        let root_outcome: u32 = field(&nodes[0], "outcome", &topic)?;
+        let edges0: Vec<serde_json::Value> = field(&nodes[0], "edges", &topic)?;
+        let actions = edges0.len() as u32;
+        let mut tree = crate::plan::Tree::new(actions, cells, states, spec.depth, spec.dirichlet_e, spec.condition, root_outcome);
+        for (i, node) in nodes.iter().enumerate() {
+            let id = i as u32;
+            if id > 0 {
+                let parent: u32 = field(node, "parent", &topic)?;
+                let action: u32 = field(node, "action", &topic)?;
+                let outcome: u32 = field(node, "outcome", &topic)?;
+                let (child, _) = tree.child_or_insert(parent, action, outcome);
+                if child != id {
+                    return Err(Error::Usage(format!("{topic}: node {id} is out of creation order")));
+                }
+            }
+            let arrivals: Vec<u32> = field(node, "arrivals", &topic)?;
+            tree.arrivals[i * cells as usize..(i + 1) * cells as usize].copy_from_slice(&arrivals);
+            let edges: Vec<serde_json::Value> = field(node, "edges", &topic)?;
+            for (u, edge) in edges.iter().enumerate() {
+                let e = tree.edge(id, u as u32);
+                tree.edge_n[e] = field(edge, "n", &topic)?;
+                tree.edge_q[e] = field(edge, "q", &topic)?;
+                let total: Vec<u32> = field(edge, "theta_total", &topic)?;
+                tree.edge_total[e * cells as usize..(e + 1) * cells as usize].copy_from_slice(&total);
+            }
+        }
+        if spec.condition == crate::scenario::Condition::State {
+            for id in 1..tree.len() {
+                let parent = tree.parent[id as usize];
+                let key = (tree.outcome[parent as usize], tree.action[id as usize]);
+                let arrivals = tree.arrivals[id as usize * cells as usize..(id as usize + 1) * cells as usize].to_vec();
+                let pooled = tree.pooled.entry(key).or_default();
+                pooled.total.resize(cells as usize, 0);
+                let row = pooled.by_outcome.entry(tree.outcome[id as usize]).or_insert_with(|| vec![0; cells as usize]);
+                for (i, a) in arrivals.iter().enumerate() {
+                    pooled.total[i] += a;
+                    row[i] += a;
+                }
+            }
+        }
+        Ok(tree)
     }
 
     /// The J table of `policy` from its `/jtable/<policy>` records.
