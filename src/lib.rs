@@ -9,7 +9,7 @@
 //!
 //! ```no_run
 //! let scenario = tenon::load_scenario(std::path::Path::new("scenarios/tiger.toml"), Some("ci")).unwrap();
-//! let output = tenon::run_scenario(&scenario, None, &mut tenon::log::NullRecorder, &tenon::pipeline::Quiet);
+//! let output = tenon::run_scenario(&scenario, &mut tenon::log::NullRecorder, &tenon::pipeline::Quiet);
 //! println!("{}", output.digests["run"]);
 //! ```
 
@@ -44,9 +44,8 @@ pub fn load_scenario_str(text: &str, label: &str, profile: Option<&str>) -> Resu
 /// Runs every stage of a scenario with its model.
 pub fn run_scenario(
     scenario: &Scenario,
-    level: Option<record::Level>,
-    rec: &mut dyn record::Recorder,
+    rec: &mut (dyn record::Recorder + Send),
     progress: &dyn pipeline::Progress,
 ) -> pipeline::RunOutput {
-    model::with_model(scenario, pipeline::RunJob { scenario, level, rec, progress })
+    model::with_model(scenario, pipeline::RunJob { scenario, rec, progress })
 }

@@ -1,8 +1,9 @@
 //! The stages in data-flow order — learn, policies, J tables, trees, evaluation — each a pure
 //! function of the scenario and the streams it derives, each digested as it finishes. Parallel
 //! work (learners, J-table cells, trees, evaluation episodes) is split by index and merged in
-//! index order, so the result is the same for any thread count. Records go to the recorder
-//! after each stage, in a fixed order; the recorder never feeds back.
+//! index order, so the result is the same for any thread count. Records stream to the recorder
+//! while a stage runs, through [`Ordered`] lanes that keep index order; each stage's digest is
+//! logged as soon as it is known. The recorder never feeds back.
 
 use crate::codec;
 use crate::eval::{EvalJob, EvalOutput, evaluate};
@@ -10,7 +11,7 @@ use crate::grid::ThetaGrid;
 use crate::learn::{Controller, JTable, JTableInput, LearnOutput, Policy, estimate_jtable, fixed_policy, learn, mirror_policy};
 use crate::model::{Model, WithModel};
 use crate::plan::{Deployed, Replanner, SearchInput, Tree, search};
-use crate::record::{Buffer, Level, Record, Recorder};
+use crate::record::{Ordered, Record, Recorder};
 use crate::scenario::{Fallback, LeafSpec, Scenario};
 use rayon::prelude::*;
 use serde::Serialize;
@@ -57,8 +58,8 @@ pub trait Progress: Sync {
 pub struct Quiet;
 impl Progress for Quiet {}
 
-/// Runs every stage of `scenario` on `model`. `level` = `None` logs nothing.
-pub fn run<M: Model>(model: &M, scenario: &Scenario, level: Option<Level>, rec: &mut dyn Recorder, progress: &dyn Progress) -> RunOutput {
+/// Runs every stage of `scenario` on `model`, logging to `rec` (a `NullRecorder` keeps nothing).
+pub fn run<M: Model>(model: &M, scenario: &Scenario, rec: &mut (dyn Recorder + Send), progress: &dyn Progress) -> RunOutput {
     let seed = scenario.seed;
     let mut out = RunOutput {
         scenario_digest: scenario.digest(),
@@ -70,28 +71,31 @@ pub fn run<M: Model>(model: &M, scenario: &Scenario, level: Option<Level>, rec: 
         digests: BTreeMap::new(),
         timings: Vec::new(),
     };
-    out.digests.insert("scenario".into(), out.scenario_digest.clone());
+    let digest = out.scenario_digest.clone();
+    note_digest(rec, &mut out, "scenario", digest);
     let theta_grid = ThetaGrid::new(&scenario.theta.grid.edges, &scenario.theta.prior);
 
     // Learn: learners in parallel, each sequential in its episodes.
     let clock = Clock::start(model);
     let tick = |n: u64| progress.advance(n);
     progress.stage("learn", scenario.learners.values().map(|l| u64::from(l.episodes)).sum());
-    let learned: Vec<(String, LearnOutput, Buffer)> = scenario
-        .learners
-        .par_iter()
-        .map(|(name, spec)| {
-            let mut buffer = Buffer::new(level);
-            let output = learn(model, name, spec, seed, &mut buffer, &tick);
-            (name.clone(), output, buffer)
-        })
-        .collect();
+    let learners: Vec<_> = scenario.learners.iter().collect();
+    let learned: Vec<(String, LearnOutput)> = {
+        let ordered = Ordered::new(rec, learners.len());
+        learners
+            .par_iter()
+            .enumerate()
+            .map(|(i, (name, spec))| {
+                let output = learn(model, name, spec, seed, &mut ordered.lane(i), &tick);
+                ((*name).clone(), output)
+            })
+            .collect()
+    };
     progress.finish_stage();
     let mut transitions = 0;
-    for (name, output, buffer) in learned {
-        drain(rec, buffer);
+    for (name, output) in learned {
         transitions += output.transitions;
-        out.digests.insert(format!("learn/{name}"), codec::digest(&(&output.q, &output.policy)));
+        note_digest(rec, &mut out, &format!("learn/{name}"), codec::digest(&(&output.q, &output.policy)));
         out.policies.insert(name.clone(), output.policy.clone());
         out.learned.insert(name, output);
     }
@@ -106,8 +110,11 @@ pub fn run<M: Model>(model: &M, scenario: &Scenario, level: Option<Level>, rec: 
         out.policies.insert(name.clone(), mirrored);
     }
     for (name, policy) in &out.policies {
-        out.digests.insert(format!("policy/{name}"), codec::digest(policy));
         rec.push(&format!("/policy/{name}"), Record::Json(json!({ "name": name, "source": policy.source, "actions": policy.actions })));
+    }
+    let policy_digests: Vec<(String, String)> = out.policies.iter().map(|(n, p)| (format!("policy/{n}"), codec::digest(p))).collect();
+    for (stage, digest) in policy_digests {
+        note_digest(rec, &mut out, &stage, digest);
     }
     rec.boundary();
 
@@ -138,7 +145,6 @@ pub fn run<M: Model>(model: &M, scenario: &Scenario, level: Option<Level>, rec: 
             seed,
         });
         transitions += table.transitions;
-        out.digests.insert(format!("jtable/{name}"), codec::digest(&table));
         for cell in 0..table.cells as usize {
             let row = cell * table.states as usize..(cell + 1) * table.states as usize;
             rec.push(
@@ -146,6 +152,8 @@ pub fn run<M: Model>(model: &M, scenario: &Scenario, level: Option<Level>, rec: 
                 Record::Json(json!({ "cell": cell, "low": theta_grid.edges[cell], "high": theta_grid.edges[cell + 1], "value": &table.value[row.clone()], "visits": &table.visits[row] })),
             );
         }
+        note_digest(rec, &mut out, &format!("jtable/{name}"), codec::digest(&table));
+        rec.boundary();
         out.jtables.insert(name.clone(), table);
     }
     progress.finish_stage();
@@ -155,11 +163,13 @@ pub fn run<M: Model>(model: &M, scenario: &Scenario, level: Option<Level>, rec: 
     // Trees: in parallel, each sequential in its simulations.
     let clock = Clock::start(model);
     progress.stage("plan", scenario.trees.values().map(|t| u64::from(t.simulations)).sum());
-    let grown: Vec<(String, Tree, u64, Buffer)> = scenario
-        .trees
+    let trees: Vec<_> = scenario.trees.iter().collect();
+    let ordered = Ordered::new(rec, trees.len());
+    let grown: Vec<(String, Tree, u64)> = trees
         .par_iter()
-        .map(|(name, spec)| {
-            let mut buffer = Buffer::new(level);
+        .enumerate()
+        .map(|(i, (name, spec))| {
+            let mut lane = ordered.lane(i);
             let set = &scenario.policy_sets[&spec.policy_set];
             let mut rng = crate::rng::Stream::derive(seed, "plan", &format!("{name}/root"), 0);
             let input = SearchInput {
@@ -177,17 +187,18 @@ pub fn run<M: Model>(model: &M, scenario: &Scenario, level: Option<Level>, rec: 
                 seed,
                 tick: &tick,
             };
-            let (tree, n) = search(&input, &mut buffer);
-            (name.clone(), tree, n, buffer)
+            let (tree, n) = search(&input, &mut lane);
+            log_nodes(&mut lane, name, &tree);
+            lane.boundary();
+            ((*name).clone(), tree, n)
         })
         .collect();
+    drop(ordered);
     progress.finish_stage();
     let mut transitions = 0;
-    for (name, tree, n, buffer) in grown {
-        drain(rec, buffer);
+    for (name, tree, n) in grown {
         transitions += n;
-        out.digests.insert(format!("tree/{name}"), codec::digest(&tree));
-        log_nodes(rec, &name, &tree);
+        note_digest(rec, &mut out, &format!("tree/{name}"), codec::digest(&tree));
         out.trees.insert(name, tree);
     }
     rec.boundary();
@@ -200,27 +211,28 @@ pub fn run<M: Model>(model: &M, scenario: &Scenario, level: Option<Level>, rec: 
     let mut transitions = 0;
     for row in &spec.policies {
         progress.stage(&format!("eval {row}"), u64::from(spec.episodes));
-        let job = EvalJob { spec, bins: &bins, seed, level, tick: &tick };
-        let (output, buffers) = evaluate(model, row, || controller_for(scenario, &out, &theta_grid, row), &job);
+        let job = EvalJob { spec, bins: &bins, seed, tick: &tick };
+        let output = evaluate(model, row, || controller_for(scenario, &out, &theta_grid, row), &job, rec);
         progress.finish_stage();
-        for buffer in buffers {
-            drain(rec, buffer);
-            rec.boundary();
-        }
         transitions += output.transitions;
-        out.digests.insert(format!("eval/{row}"), codec::digest(&(&output.episodes, &output.tally)));
         rec.push(&format!("/eval/{row}/summary"), Record::Json(serde_json::to_value(&output.tally).expect("tally serialises")));
+        note_digest(rec, &mut out, &format!("eval/{row}"), codec::digest(&(&output.episodes, &output.tally)));
+        rec.boundary();
         out.evals.push(output);
     }
     timing(&mut out, model, "eval", clock, transitions);
 
     let run_digest = codec::digest(&out.digests);
-    out.digests.insert("run".into(), run_digest);
-    for (stage, digest) in &out.digests {
-        rec.push("/digest", Record::Json(json!({ "stage": stage, "blake3": digest })));
-    }
+    note_digest(rec, &mut out, "run", run_digest);
     rec.boundary();
     out
+}
+
+/// Records a stage's digest in the output and on `/digest`, the moment it is known, so a
+/// partial log carries the digests of every stage it finished.
+fn note_digest(rec: &mut (dyn Recorder + Send), out: &mut RunOutput, stage: &str, digest: String) {
+    rec.push("/digest", Record::Json(json!({ "stage": stage, "blake3": digest })));
+    out.digests.insert(stage.to_string(), digest);
 }
 
 /// The controller that plays row `row` of Table 1: a stationary policy, a deployed tree
@@ -259,12 +271,6 @@ fn fallback_from_q<M: Model>(model: &M, scenario: &Scenario, learned: &BTreeMap<
     Some((0..states).map(|s| original.q.min_value(model.mirror_state(s).expect("mirrors need a mirror map"))).collect())
 }
 
-fn drain(rec: &mut dyn Recorder, buffer: Buffer) {
-    for (topic, record) in buffer.items {
-        rec.push(&topic, record);
-    }
-}
-
 /// CPU seconds this process has used so far (all threads), from /proc; 0 where unavailable.
 pub fn process_cpu_seconds() -> f64 {
     let Ok(stat) = std::fs::read_to_string("/proc/self/stat") else { return 0.0 };
@@ -301,7 +307,7 @@ fn timing<M: Model>(out: &mut RunOutput, model: &M, stage: &str, clock: Clock, t
 }
 
 /// One record per node with its final statistics: enough to rebuild the tree offline.
-fn log_nodes(rec: &mut dyn Recorder, name: &str, tree: &Tree) {
+fn log_nodes(rec: &mut impl Recorder, name: &str, tree: &Tree) {
     let topic = format!("/plan/{name}/node");
     let cells = tree.cells as usize;
     for node in 0..tree.len() {
@@ -325,14 +331,13 @@ fn log_nodes(rec: &mut dyn Recorder, name: &str, tree: &Tree) {
 /// Runs a whole scenario with whichever model it names.
 pub struct RunJob<'a> {
     pub scenario: &'a Scenario,
-    pub level: Option<Level>,
-    pub rec: &'a mut dyn Recorder,
+    pub rec: &'a mut (dyn Recorder + Send),
     pub progress: &'a dyn Progress,
 }
 
 impl WithModel for RunJob<'_> {
     type Output = RunOutput;
     fn call<M: Model>(self, model: &M) -> RunOutput {
-        run(model, self.scenario, self.level, self.rec, self.progress)
+        run(model, self.scenario, self.rec, self.progress)
     }
 }

@@ -3,6 +3,7 @@
 
 mod check;
 mod progress;
+mod recover;
 mod render;
 mod report;
 mod run;
@@ -40,6 +41,8 @@ enum Command {
     Report(report::ReportArgs),
     /// Figure 1: the peg's trajectory over the workpiece for a few θ (SVG and PNG).
     Render(render::RenderArgs),
+    /// A valid run file from a killed run's `.part` file: every complete record, re-indexed.
+    Recover(recover::RecoverArgs),
 }
 
 /// Parses the command line, runs the command, and maps errors to the exit-code table.
@@ -51,6 +54,7 @@ pub fn main() -> ExitCode {
         Command::Tree(args) => tree::tree(args),
         Command::Report(args) => report::report(args),
         Command::Render(args) => render::render(args),
+        Command::Recover(args) => recover::recover(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -25,6 +25,9 @@ pub struct RunArgs {
     /// How much goes into run.mcap: full, episodes, summary, or off (no file).
     #[arg(long, default_value = "episodes")]
     log: String,
+    /// Test hook: after every log flush, append the number of messages on disk to this file.
+    #[arg(long, hide = true)]
+    flush_trace: Option<PathBuf>,
 }
 
 pub fn run(args: RunArgs) -> Result<()> {
@@ -56,7 +59,11 @@ pub fn run(args: RunArgs) -> Result<()> {
                 profile: profile_name.clone(),
                 level,
             };
-            Some(McapRecorder::create(&mcap_path, &meta)?)
+            let mut recorder = McapRecorder::create(&mcap_path, &meta)?;
+            if let Some(trace) = &args.flush_trace {
+                recorder.trace_flushes(trace)?;
+            }
+            Some(recorder)
         }
         None => {
             let _ = std::fs::remove_file(&mcap_path);
@@ -66,11 +73,11 @@ pub fn run(args: RunArgs) -> Result<()> {
     let clock = std::time::Instant::now();
     let bars = Bars::new();
     let out = pool.install(|| {
-        let rec: &mut dyn Recorder = match &mut mcap {
+        let rec: &mut (dyn Recorder + Send) = match &mut mcap {
             Some(m) => m,
             None => &mut NullRecorder,
         };
-        crate::run_scenario(&scenario, level, rec, &bars)
+        crate::run_scenario(&scenario, rec, &bars)
     });
     if let Some(m) = mcap {
         m.finish()?;

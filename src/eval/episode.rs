@@ -10,7 +10,7 @@ use super::tally::Tally;
 use crate::grid;
 use crate::learn::Controller;
 use crate::model::{Model, Outcome, observe};
-use crate::record::{Buffer, EpisodeRecord, Level, Record, Recorder, TransitionRecord};
+use crate::record::{EpisodeRecord, Level, Ordered, Record, Recorder, TransitionRecord};
 use crate::rng::Stream;
 use crate::scenario::EvalSpec;
 use rayon::prelude::*;
@@ -44,7 +44,7 @@ fn run_episode<M: Model, C: Controller>(
     spec: &EvalSpec,
     seed: u64,
     k: u32,
-    rec: &mut Buffer,
+    rec: &mut impl Recorder,
 ) -> EpisodeResult {
     let mut theta_rng = Stream::derive(seed, "eval", "theta", u64::from(k));
     let theta = grid::sample(&spec.theta, &mut theta_rng);
@@ -88,6 +88,7 @@ fn run_episode<M: Model, C: Controller>(
             }),
         );
     }
+    rec.boundary();
     EpisodeResult { theta, steps, cost, outcome }
 }
 
@@ -98,8 +99,6 @@ pub struct EvalJob<'a> {
     /// Edges of the per-θ bins.
     pub bins: &'a [f64],
     pub seed: u64,
-    /// `None`: keep no records.
-    pub level: Option<Level>,
     /// Called with the episodes done after each chunk.
     pub tick: crate::learn::Tick<'a>,
 }
@@ -112,26 +111,25 @@ pub fn evaluate<M: Model, C: Controller, F: Fn() -> C + Sync>(
     row: &str,
     controller: F,
     job: &EvalJob<'_>,
-) -> (EvalOutput, Vec<Buffer>) {
-    let EvalJob { spec, bins, seed, level, tick } = *job;
-    let jobs: Vec<(Vec<EpisodeResult>, Buffer)> = (0..spec.episodes.div_ceil(CHUNK))
+    rec: &mut (dyn Recorder + Send),
+) -> EvalOutput {
+    let EvalJob { spec, bins, seed, tick } = *job;
+    let jobs = spec.episodes.div_ceil(CHUNK);
+    let ordered = Ordered::new(rec, jobs as usize);
+    let chunks: Vec<Vec<EpisodeResult>> = (0..jobs)
         .into_par_iter()
         .map(|job| {
             let mut ctl = controller();
-            let mut buffer = Buffer::new(level);
+            let mut lane = ordered.lane(job as usize);
             let end = ((job + 1) * CHUNK).min(spec.episodes);
-            let results = (job * CHUNK..end).map(|k| run_episode(model, &mut ctl, row, spec, seed, k, &mut buffer)).collect();
+            let results = (job * CHUNK..end).map(|k| run_episode(model, &mut ctl, row, spec, seed, k, &mut lane)).collect();
             tick(u64::from(end - job * CHUNK));
-            (results, buffer)
+            results
         })
         .collect();
-    let mut episodes = Vec::with_capacity(spec.episodes as usize);
-    let mut buffers = Vec::with_capacity(jobs.len());
-    for (results, buffer) in jobs {
-        episodes.extend(results);
-        buffers.push(buffer);
-    }
+    drop(ordered);
+    let episodes: Vec<EpisodeResult> = chunks.into_iter().flatten().collect();
     let tally = Tally::new(&episodes, bins);
     let transitions = episodes.iter().map(|e| u64::from(e.steps)).sum();
-    (EvalOutput { row: row.to_string(), episodes, tally, transitions }, buffers)
+    EvalOutput { row: row.to_string(), episodes, tally, transitions }
 }

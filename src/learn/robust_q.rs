@@ -173,6 +173,7 @@ fn explore<M: Model>(
                 }),
             );
         }
+        rec.boundary();
     }
     let policy = Policy { name: name.to_string(), source, actions: greedy_actions(&q) };
     LearnOutput { q, policy, transitions }

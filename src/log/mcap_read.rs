@@ -1,14 +1,31 @@
-//! Reading a run file back: the `tenon.run` metadata and every message, grouped by topic.
+//! Reading a run file back: the `tenon.run` metadata and every message, grouped by topic and
+//! in file order. Complete files only, or — for `.part` files of killed runs — everything up
+//! to the last closed chunk, with where the file stops.
 
+use super::scan::{End, Item, scan};
 use crate::error::{Error, Result};
 use std::collections::BTreeMap;
 use std::path::Path;
+
+/// One logged message: its topic, the byte offset of its record, and its decoded JSON.
+#[derive(Debug, Clone)]
+pub struct Logged {
+    pub topic: String,
+    pub offset: u64,
+    pub value: serde_json::Value,
+}
 
 /// A run file in memory: metadata fields and decoded JSON messages per topic, in file order.
 #[derive(Debug, Default)]
 pub struct RunLog {
     pub metadata: BTreeMap<String, String>,
     pub topics: BTreeMap<String, Vec<serde_json::Value>>,
+    /// Every message in file order (the writer's order, which is the pipeline's push order).
+    pub sequence: Vec<Logged>,
+    /// `None` for a complete file; else (byte offset, what was cut) of a partial one.
+    pub truncated: Option<(u64, String)>,
+    /// The file's length in bytes.
+    pub bytes: u64,
 }
 
 impl RunLog {
@@ -21,28 +38,79 @@ fn bad(file: &Path, offset: u64, expected: &str, found: impl std::fmt::Display) 
     Error::RunFile { file: file.display().to_string(), offset, expected: expected.to_string(), found: found.to_string() }
 }
 
-/// Reads a whole run file.
+/// Reads a complete run file; a truncated one is an error that points at `tenon recover`.
 pub fn read_run(path: &Path) -> Result<RunLog> {
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-    const MAGIC: &[u8] = b"\x89MCAP0\r\n";
-    if !bytes.starts_with(MAGIC) {
-        return Err(bad(path, 0, "the MCAP magic bytes", "other bytes (not an MCAP file)"));
+    let log = read_run_partial(path)?;
+    if let Some((offset, reason)) = &log.truncated {
+        return Err(bad(
+            path,
+            *offset,
+            "the rest of a complete run file (footer and closing magic)",
+            format!("{reason}; {} messages before it are readable (`tenon recover` saves them)", log.sequence.len()),
+        ));
     }
-    let mut log = RunLog::default();
-    for record in mcap::read::LinearReader::new(&bytes).map_err(|e| bad(path, 0, "an MCAP file", e))? {
-        match record.map_err(|e| bad(path, 0, "a readable MCAP record", e))? {
-            mcap::records::Record::Metadata(m) if m.name == "tenon.run" => log.metadata = m.metadata,
+    Ok(log)
+}
+
+/// Reads a run file that may stop early (a killed run's `.part`): every message up to the last
+/// complete record. Damage (bad magic, a CRC mismatch, a record that does not parse, a foreign
+/// or newer file) is still an error.
+pub fn read_run_partial(path: &Path) -> Result<RunLog> {
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    read_run_bytes(&bytes, path)
+}
+
+/// [`read_run_partial`] on bytes already in memory; `path` names them in errors.
+pub fn read_run_bytes(bytes: &[u8], path: &Path) -> Result<RunLog> {
+    let scanned = scan(bytes).map_err(|e| bad(path, e.offset, &e.expected, e.found))?;
+    let mut log = RunLog { bytes: bytes.len() as u64, ..RunLog::default() };
+    if let End::Truncated { offset, reason } = scanned.end {
+        log.truncated = Some((offset, reason));
+    }
+    let mut channels: BTreeMap<u16, String> = BTreeMap::new();
+    let mut metadata_at = None;
+    for item in scanned.items {
+        match item {
+            Item::Metadata { offset, name, fields } if name == "tenon.run" => {
+                metadata_at = Some(offset);
+                log.metadata = fields;
+            }
+            Item::Channel { id, topic, message_encoding, offset, .. } => {
+                if message_encoding != "json" {
+                    return Err(bad(path, offset, "a json channel (tenon writes no others)", format!("`{message_encoding}` on `{topic}`")));
+                }
+                channels.insert(id, topic);
+            }
+            Item::Message { offset, channel_id, data, .. } => {
+                let topic = channels[&channel_id].clone();
+                let value: serde_json::Value =
+                    serde_json::from_slice(data).map_err(|e| bad(path, offset, &format!("a JSON message on channel {topic}"), e))?;
+                log.topics.entry(topic.clone()).or_default().push(value.clone());
+                log.sequence.push(Logged { topic, offset, value });
+            }
             _ => {}
         }
     }
-    if log.metadata.is_empty() {
-        return Err(bad(path, 0, "a `tenon.run` metadata record", "an MCAP file without one (not written by tenon)"));
-    }
-    for message in mcap::MessageStream::new(&bytes).map_err(|e| bad(path, 0, "an MCAP file", e))? {
-        let message = message.map_err(|e| bad(path, 0, "a readable MCAP message", e))?;
-        let value: serde_json::Value =
-            serde_json::from_slice(&message.data).map_err(|e| bad(path, 0, &format!("JSON on channel {}", message.channel.topic), e))?;
-        log.topics.entry(message.channel.topic.clone()).or_default().push(value);
+    let Some(metadata_at) = metadata_at else {
+        let found = if scanned.library.starts_with("tenon") {
+            "a tenon file without it".to_string()
+        } else {
+            format!("an MCAP file written by `{}` (not a tenon run)", scanned.library)
+        };
+        return Err(bad(path, 8, "a `tenon.run` metadata record", found));
+    };
+    let version = log.metadata.get("format_version").and_then(|v| v.parse::<u32>().ok());
+    match version {
+        Some(v) if v <= crate::codec::FORMAT_VERSION => {}
+        Some(v) => {
+            return Err(bad(
+                path,
+                metadata_at,
+                &format!("format_version {} or older (this tenon is {})", crate::codec::FORMAT_VERSION, env!("CARGO_PKG_VERSION")),
+                format!("format_version {v}: written by a newer tenon; read it with that version"),
+            ));
+        }
+        None => return Err(bad(path, metadata_at, "a numeric `format_version` in `tenon.run`", "none")),
     }
     Ok(log)
 }

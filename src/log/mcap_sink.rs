@@ -31,6 +31,10 @@ pub struct McapRecorder {
     schemas: BTreeMap<&'static str, u16>,
     counts: BTreeMap<String, u64>,
     clock: u64,
+    /// Messages written since the last flush (a boundary with none closes no chunk).
+    unflushed: u64,
+    /// Test hook: after each flush, the number of messages now on disk, one per line.
+    trace: Option<File>,
     error: Option<String>,
 }
 
@@ -70,8 +74,17 @@ impl McapRecorder {
             schemas: BTreeMap::new(),
             counts: BTreeMap::new(),
             clock: 0,
+            unflushed: 0,
+            trace: None,
             error: None,
         })
+    }
+
+    /// After every flush, appends the number of messages on disk to `path` (the kill test
+    /// compares it with what a reader finds in the partial file).
+    pub fn trace_flushes(&mut self, path: &Path) -> Result<()> {
+        self.trace = Some(File::create(path).map_err(|e| Error::io(path, e))?);
+        Ok(())
     }
 
     fn channel(&mut self, topic: &str) -> mcap::McapResult<u16> {
@@ -99,6 +112,7 @@ impl McapRecorder {
         let header = mcap::records::MessageHeader { channel_id, sequence: *count as u32, log_time: self.clock, publish_time: self.clock };
         *count += 1;
         self.clock += 1;
+        self.unflushed += 1;
         self.writer.as_mut().expect("open until finish").write_to_known_channel(&header, data)
     }
 
@@ -136,10 +150,17 @@ impl Recorder for McapRecorder {
     }
 
     fn boundary(&mut self) {
-        if self.error.is_none()
-            && let Err(e) = self.writer.as_mut().expect("open until finish").flush()
-        {
+        if self.error.is_some() || self.unflushed == 0 {
+            return;
+        }
+        if let Err(e) = self.writer.as_mut().expect("open until finish").flush() {
             self.error = Some(e.to_string());
+            return;
+        }
+        self.unflushed = 0;
+        if let Some(trace) = &mut self.trace {
+            use std::io::Write;
+            let _ = writeln!(trace, "{}", self.clock);
         }
     }
 }

@@ -3,8 +3,12 @@
 
 mod mcap_read;
 mod mcap_sink;
+mod recover;
+mod scan;
 mod schemas;
 
-pub use mcap_read::{RunLog, read_run};
+pub use mcap_read::{Logged, RunLog, read_run, read_run_bytes, read_run_partial};
 pub use mcap_sink::{McapRecorder, NullRecorder, RunMetadata};
+pub use recover::{Recovered, recover};
+pub use scan::{End, Item, MAGIC, Scan, ScanError, scan};
 pub use schemas::schema_for;

@@ -79,6 +79,10 @@ fn leaf_value<M: Model>(input: &SearchInput<'_, M>, tree: &Tree, node: u32, thet
     }
 }
 
+/// Simulations between two log flushes: a simulation is a few microseconds, so a flush (a closed
+/// MCAP chunk) after each would cost more than the search.
+const SIMULATIONS_PER_FLUSH: u32 = 1024;
+
 /// Runs `spec.simulations` simulations; simulation k uses the stream (seed, "plan", name, k).
 pub fn search<M: Model>(input: &SearchInput<'_, M>, rec: &mut impl Recorder) -> (Tree, u64) {
     let model = input.model;
@@ -150,6 +154,9 @@ pub fn search<M: Model>(input: &SearchInput<'_, M>, rec: &mut impl Recorder) -> 
                     total,
                 }),
             );
+        }
+        if (k + 1) % SIMULATIONS_PER_FLUSH == 0 {
+            rec.boundary();
         }
     }
     (input.tick)(u64::from(spec.simulations % 1024));

@@ -2,6 +2,8 @@
 
 mod cli;
 mod common;
+mod corrupt;
+mod crash;
 mod determinism;
 mod exact;
 mod golden;

@@ -1,0 +1,124 @@
+//! Crash safety: runs killed with SIGKILL at seeded random moments leave a `.part` file that
+//! keeps every flushed message (so every flushed episode), readable by tenon, by the Python
+//! `mcap` package (when `TENON_PYTHON` names an interpreter that has it, as in `.ci/run`), by
+//! `tenon recover` and by `tenon replay`.
+
+use super::common::{root, tenon_bin};
+use std::path::Path;
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+use tenon::log::{Logged, read_run, read_run_partial};
+
+/// (scenario, kills): tiger and chain finish in about a second, so many kills cover every
+/// stage; the peg's physics makes its run long enough for a few kills deep inside stages.
+const PLAN: [(&str, u64); 3] = [("tiger", 16), ("chain", 8), ("peg_in_hole", 4)];
+
+fn run_args<'a>(scenario: &'a str, out: &'a str, trace: &'a str) -> Vec<String> {
+    let file = root().join("scenarios").join(format!("{scenario}.toml"));
+    ["run", file.to_str().unwrap(), "--profile", "ci", "--log", "episodes", "--out", out, "--flush-trace", trace]
+        .iter()
+        .map(|s| s.to_string())
+        .collect()
+}
+
+/// A complete run of `scenario` and how long it took.
+fn reference(scenario: &str, dir: &Path) -> (Vec<Logged>, Duration) {
+    let out = dir.join("reference");
+    let trace = dir.join("reference.trace");
+    let start = Instant::now();
+    let status = Command::new(tenon_bin())
+        .args(run_args(scenario, out.to_str().unwrap(), trace.to_str().unwrap()))
+        .stdout(Stdio::null())
+        .status()
+        .unwrap();
+    assert!(status.success());
+    (read_run(&out.join("run.mcap")).unwrap().sequence, start.elapsed())
+}
+
+/// Messages on disk at the last flush the killed process reported (complete lines only).
+fn last_flush(trace: &Path) -> u64 {
+    let text = std::fs::read_to_string(trace).unwrap_or_default();
+    let complete = if text.ends_with('\n') { &text[..] } else { text.rsplit_once('\n').map_or("", |(a, _)| a) };
+    complete.lines().last().map_or(0, |l| l.parse().unwrap())
+}
+
+fn python_count(file: &Path) -> Option<u64> {
+    let python = std::env::var_os("TENON_PYTHON")?;
+    let out = Command::new(python).arg(root().join("tools/count_partial.py")).arg(file).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    Some(String::from_utf8(out.stdout).unwrap().split_whitespace().next().unwrap().parse().unwrap())
+}
+
+#[test]
+fn killed_runs_keep_every_flushed_episode() {
+    let dir = std::env::temp_dir().join(format!("tenon-kill-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let (mut kills, mut lost_episodes, mut finished_first, mut python_checked) = (0, 0u64, 0, 0);
+    for (scenario, count) in PLAN {
+        let sdir = dir.join(scenario);
+        std::fs::create_dir_all(&sdir).unwrap();
+        let (full, took) = reference(scenario, &sdir);
+        // Seeded moments over the first 80 % of the reference's time (later runs start faster, warm
+        // caches); attempts that finish first do not count, up to three times the planned kills.
+        let mut landed = 0;
+        for i in 0..3 * count {
+            if landed == count {
+                break;
+            }
+            let mut rng = tenon::rng::Stream::derive(2026, "test", &format!("kill/{scenario}"), i);
+            let delay = took.mul_f64(rng.uniform_in(0.02, 0.8));
+            let out = sdir.join(format!("kill-{i}"));
+            let trace = sdir.join(format!("kill-{i}.trace"));
+            let mut child = Command::new(tenon_bin())
+                .args(run_args(scenario, out.to_str().unwrap(), trace.to_str().unwrap()))
+                .stdout(Stdio::null())
+                .stderr(Stdio::null())
+                .spawn()
+                .unwrap();
+            std::thread::sleep(delay);
+            child.kill().unwrap(); // SIGKILL on Unix: no destructor, no flush, no rename
+            child.wait().unwrap();
+            if out.join("run.mcap").exists() {
+                finished_first += 1;
+                continue;
+            }
+            kills += 1;
+            landed += 1;
+            let part = out.join("run.mcap.part");
+            if !part.exists() {
+                continue; // killed before the file was created
+            }
+            let log = read_run_partial(&part).unwrap_or_else(|e| panic!("{scenario} kill {i}: {e}"));
+            // Complete but not renamed: killed between the footer and the rename.
+            let readable = log.sequence.len();
+            assert!(log.truncated.is_some() || readable == full.len(), "{scenario} kill {i}: complete yet short");
+            assert!(readable <= full.len());
+            for (k, (got, want)) in log.sequence.iter().zip(&full).enumerate() {
+                assert_eq!(
+                    (&got.topic, &got.value),
+                    (&want.topic, &want.value),
+                    "{scenario} kill {i}: message {k} differs from the complete run"
+                );
+            }
+            let flushed = last_flush(&trace) as usize;
+            lost_episodes += full[readable.min(flushed)..flushed].iter().filter(|m| m.topic.ends_with("/episode")).count() as u64;
+            assert!(readable >= flushed, "{scenario} kill {i}: {flushed} messages were flushed, only {readable} are readable");
+            if let Some(n) = python_count(&part) {
+                assert_eq!(n, readable as u64, "{scenario} kill {i}: the Python reader disagrees");
+                python_checked += 1;
+            }
+            let recovered = out.join("recovered.mcap");
+            let status =
+                Command::new(tenon_bin()).args(["recover", part.to_str().unwrap(), "-o", recovered.to_str().unwrap()]).output().unwrap();
+            assert!(status.status.success(), "{}", String::from_utf8_lossy(&status.stderr));
+            let again = read_run(&recovered).unwrap();
+            assert_eq!(again.sequence.len(), readable);
+        }
+    }
+    println!(
+        "kills: {kills} (plus {finished_first} runs that finished first); lost flushed episodes: {lost_episodes}; Python reader checked {python_checked}"
+    );
+    assert_eq!(lost_episodes, 0);
+    assert!(kills >= 20, "only {kills} kills landed inside a run");
+    let _ = std::fs::remove_dir_all(&dir);
+}
