@@ -2,9 +2,11 @@
 //! no algorithm code lives here.
 
 mod check;
+mod diff;
 mod progress;
 mod recover;
 mod render;
+mod replay;
 mod report;
 mod run;
 mod tree;
@@ -35,6 +37,10 @@ enum Command {
     Run(run::RunArgs),
     /// Validate a scenario; print the resolved scenario and its digest.
     Check(check::CheckArgs),
+    /// Re-run a logged run from its own scenario and seed; exit 0 iff bit-exact, else 3 and the first divergent record.
+    Replay(replay::ReplayArgs),
+    /// What changed between two runs: scenario, stage digests, first divergent transition, trees, evaluation.
+    Diff(diff::DiffArgs),
     /// Show a logged search tree: N, Q per action, posterior over θ cells, the leaf's choice.
     Tree(tree::TreeArgs),
     /// Table 1 and Figure 2 from a run file (rewrites table1.md and figure2.* beside it).
@@ -52,6 +58,8 @@ pub fn main() -> ExitCode {
         Command::Run(args) => run::run(args),
         Command::Check(args) => check::check(args),
         Command::Tree(args) => tree::tree(args),
+        Command::Replay(args) => replay::replay(args),
+        Command::Diff(args) => diff::diff(args),
         Command::Report(args) => report::report(args),
         Command::Render(args) => render::render(args),
         Command::Recover(args) => recover::recover(args),

@@ -52,7 +52,7 @@ pub struct Transition<S> {
 /// action set and a discretised observation.
 pub trait Model: Sync {
     /// The continuous state; logged and hashed, so it must serialise.
-    type State: Clone + Debug + Serialize + Send + Sync;
+    type State: Clone + Debug + Serialize + serde::de::DeserializeOwned + Send + Sync;
 
     /// Action names, indexed by action id.
     fn actions(&self) -> &[&'static str];
@@ -73,6 +73,12 @@ pub trait Model: Sync {
 
     /// One transition. Deterministic models ignore `rng`.
     fn step(&self, theta: f64, x: &Self::State, action: u32, rng: &mut Stream) -> Transition<Self::State>;
+
+    /// Whether `step` draws from its stream (observation or transition noise). When it does not,
+    /// a logged transition can be re-simulated from its logged input alone (`tenon replay --spot`).
+    fn draws_noise(&self) -> bool {
+        true
+    }
 
     /// Work done so far by this model instance (zeros for models without physics). For the
     /// timings table only: it observes, it never feeds a result.

@@ -359,6 +359,10 @@ impl Model for PegInHole {
         Transition { next, outcome, cost }
     }
 
+    fn draws_noise(&self) -> bool {
+        false
+    }
+
     fn work(&self) -> Work {
         Work { physics_steps: self.steps_taken.load(Ordering::Relaxed), hold_caps: self.hold_caps.load(Ordering::Relaxed) }
     }

@@ -53,7 +53,7 @@ fn python_count(file: &Path) -> Option<u64> {
 fn killed_runs_keep_every_flushed_episode() {
     let dir = std::env::temp_dir().join(format!("tenon-kill-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
-    let (mut kills, mut lost_episodes, mut finished_first, mut python_checked) = (0, 0u64, 0, 0);
+    let (mut kills, mut lost_episodes, mut finished_first, mut python_checked, mut replayed) = (0, 0u64, 0, 0, 0);
     for (scenario, count) in PLAN {
         let sdir = dir.join(scenario);
         std::fs::create_dir_all(&sdir).unwrap();
@@ -113,10 +113,17 @@ fn killed_runs_keep_every_flushed_episode() {
             assert!(status.status.success(), "{}", String::from_utf8_lossy(&status.stderr));
             let again = read_run(&recovered).unwrap();
             assert_eq!(again.sequence.len(), readable);
+            if scenario != "peg_in_hole" {
+                let out = Command::new(tenon_bin()).args(["replay", part.to_str().unwrap()]).output().unwrap();
+                let text = String::from_utf8_lossy(&out.stdout);
+                assert!(out.status.success(), "{scenario} kill {i}: replay of the partial file: {text}");
+                assert!(log.truncated.is_none() || text.contains("the file is partial: it stops at byte"), "{text}");
+                replayed += 1;
+            }
         }
     }
     println!(
-        "kills: {kills} (plus {finished_first} runs that finished first); lost flushed episodes: {lost_episodes}; Python reader checked {python_checked}"
+        "kills: {kills} (plus {finished_first} runs that finished first); lost flushed episodes: {lost_episodes}; Python reader checked {python_checked}; partial files replayed bit-exact: {replayed}"
     );
     assert_eq!(lost_episodes, 0);
     assert!(kills >= 20, "only {kills} kills landed inside a run");

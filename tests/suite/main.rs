@@ -1,5 +1,6 @@
 //! tenon's integration tests, one binary with a module per concern.
 
+mod audit;
 mod cli;
 mod common;
 mod corrupt;

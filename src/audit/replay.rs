@@ -1,0 +1,180 @@
+//! Replay: re-run a logged run from the scenario and seed in its own metadata, at its log level,
+//! and compare every record the pipeline pushes with the logged one at the same position. The
+//! log's order is the pipeline's push order, so position i of the replay must equal message i
+//! of the file.
+
+use super::first_difference::first_difference;
+use crate::error::{Error, Result};
+use crate::log::{Logged, RunLog, SUMMARY_TOPIC};
+use crate::pipeline::Progress;
+use crate::record::{Level, Record, Recorder};
+use serde_json::Value;
+
+/// The first record where the replay and the log disagree.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Divergence {
+    /// Position in the file's message order.
+    pub index: usize,
+    /// Byte offset of the logged message (`None` if the replay produced more than the log has).
+    pub offset: Option<u64>,
+    pub stage: String,
+    pub topic: String,
+    /// Position among the messages of `topic`.
+    pub topic_index: usize,
+    pub field: String,
+    pub logged: Value,
+    pub replayed: Value,
+}
+
+/// What a replay found.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ReplayReport {
+    /// Messages in the file (its own closing summary excluded).
+    pub logged: usize,
+    /// Messages compared and equal before the first divergence (or all of them).
+    pub matched: usize,
+    /// Stage digests (`/digest` records) that matched.
+    pub digests_matched: Vec<String>,
+    pub divergence: Option<Divergence>,
+    /// For a partial file: where it stops; the replay checked everything before that.
+    pub truncated: Option<(u64, String)>,
+}
+
+/// The pipeline stage a topic belongs to.
+pub fn stage_of(topic: &str) -> &'static str {
+    match topic.split('/').nth(1).unwrap_or_default() {
+        "learn" => "learn",
+        "policy" => "policies",
+        "jtable" => "jtables",
+        "plan" => "plan",
+        "eval" => "eval",
+        "digest" => "digest",
+        _ => "run",
+    }
+}
+
+/// The recorder of a replay: compares each pushed record with the log's next message.
+struct Comparer<'a> {
+    expected: Vec<&'a Logged>,
+    level: Level,
+    next: usize,
+    per_topic: std::collections::BTreeMap<String, usize>,
+    complete: bool,
+    divergence: Option<Divergence>,
+    digests_matched: Vec<String>,
+}
+
+impl Recorder for Comparer<'_> {
+    fn level(&self) -> Level {
+        self.level
+    }
+
+    fn push(&mut self, topic: &str, record: Record) {
+        let index = self.next;
+        self.next += 1;
+        let topic_index = {
+            let n = self.per_topic.entry(topic.to_string()).or_insert(0);
+            *n += 1;
+            *n - 1
+        };
+        if self.divergence.is_some() {
+            return;
+        }
+        let replayed = serde_json::to_value(&record).expect("records serialise");
+        let Some(logged) = self.expected.get(index) else {
+            if self.complete {
+                self.divergence = Some(Divergence {
+                    index,
+                    offset: None,
+                    stage: stage_of(topic).into(),
+                    topic: topic.into(),
+                    topic_index,
+                    field: "(record)".into(),
+                    logged: Value::String("nothing: the log ends here".into()),
+                    replayed,
+                });
+            }
+            return;
+        };
+        let found = if logged.topic != topic {
+            Some(("(channel)".to_string(), Value::String(logged.topic.clone()), Value::String(topic.to_string())))
+        } else {
+            first_difference(&logged.value, &replayed)
+        };
+        match found {
+            Some((field, was, now)) => {
+                self.divergence = Some(Divergence {
+                    index,
+                    offset: Some(logged.offset),
+                    stage: stage_of(&logged.topic).into(),
+                    topic: logged.topic.clone(),
+                    topic_index,
+                    field,
+                    logged: was,
+                    replayed: now,
+                })
+            }
+            None if topic == "/digest" => {
+                self.digests_matched.push(replayed["stage"].as_str().unwrap_or_default().to_string());
+            }
+            None => {}
+        }
+    }
+}
+
+/// The log level a run file was written at, from its metadata.
+pub fn logged_level(log: &RunLog) -> Result<Level> {
+    match log.metadata.get("level").map(String::as_str) {
+        Some("summary") => Ok(Level::Summary),
+        Some("episodes") => Ok(Level::Episodes),
+        Some("full") => Ok(Level::Full),
+        other => Err(Error::Usage(format!("the run's metadata has level {other:?}; expected summary, episodes or full"))),
+    }
+}
+
+/// Re-runs `log`'s scenario and compares. The whole pipeline runs even past a divergence (the
+/// stages cannot stop midway), so a replay takes as long as the run did.
+pub fn replay(log: &RunLog, progress: &dyn Progress) -> Result<ReplayReport> {
+    let scenario = log.scenario()?;
+    let level = logged_level(log)?;
+    let logged_digest = log.metadata.get("scenario_digest").cloned().unwrap_or_default();
+    if scenario.digest() != logged_digest {
+        return Err(Error::Divergence(format!(
+            "the logged scenario text digests to {}, but the run recorded {logged_digest}: this tenon resolves scenarios differently",
+            scenario.digest()
+        )));
+    }
+    let expected: Vec<&Logged> = log.sequence.iter().filter(|m| m.topic != SUMMARY_TOPIC).collect();
+    let mut comparer = Comparer {
+        expected,
+        level,
+        next: 0,
+        per_topic: Default::default(),
+        complete: log.truncated.is_none(),
+        divergence: None,
+        digests_matched: Vec::new(),
+    };
+    crate::run_scenario(&scenario, &mut comparer, progress);
+    let logged = comparer.expected.len();
+    if comparer.divergence.is_none() && comparer.next < logged {
+        let m = comparer.expected[comparer.next];
+        comparer.divergence = Some(Divergence {
+            index: comparer.next,
+            offset: Some(m.offset),
+            stage: stage_of(&m.topic).into(),
+            topic: m.topic.clone(),
+            topic_index: comparer.expected[..comparer.next].iter().filter(|e| e.topic == m.topic).count(),
+            field: "(record)".into(),
+            logged: m.value.clone(),
+            replayed: Value::String("nothing: the replay ended here".into()),
+        });
+    }
+    let matched = comparer.divergence.as_ref().map_or(comparer.next.min(logged), |d| d.index);
+    Ok(ReplayReport {
+        logged,
+        matched,
+        digests_matched: comparer.digests_matched,
+        divergence: comparer.divergence,
+        truncated: log.truncated.clone(),
+    })
+}

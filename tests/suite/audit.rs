@@ -1,0 +1,143 @@
+//! replay, spot checks and diff on real run files.
+
+use super::common::{root, tenon_bin};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use tenon::log::{Item, scan};
+
+fn tenon(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(tenon_bin()).args(args).output().unwrap();
+    (out.status.code().unwrap_or(-1), String::from_utf8(out.stdout).unwrap(), String::from_utf8(out.stderr).unwrap())
+}
+
+fn temp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("tenon-audit-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+fn run(scenario: &Path, out: &Path, log: &str) {
+    let (code, _, err) = tenon(&["run", scenario.to_str().unwrap(), "--profile", "ci", "--log", log, "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+}
+
+/// A copy of `input` with the message at file position `target` replaced by `data`.
+fn tamper(input: &Path, output: &Path, target: usize, edit: impl Fn(&str) -> String) {
+    let bytes = std::fs::read(input).unwrap();
+    let scanned = scan(&bytes).unwrap();
+    let file = std::io::BufWriter::new(std::fs::File::create(output).unwrap());
+    let mut w = mcap::WriteOptions::new().library(scanned.library.clone()).compression(None).create(file).unwrap();
+    let (mut schemas, mut channels, mut k) = (BTreeMap::new(), BTreeMap::new(), 0);
+    for item in &scanned.items {
+        match item {
+            Item::Schema { id, name, encoding, data, .. } => {
+                schemas.insert(*id, w.add_schema(name, encoding, data).unwrap());
+            }
+            Item::Channel { id, schema_id, topic, message_encoding, .. } => {
+                channels.insert(*id, w.add_channel(schemas[schema_id], topic, message_encoding, &BTreeMap::new()).unwrap());
+            }
+            Item::Message { channel_id, sequence, log_time, data, .. } => {
+                let header = mcap::records::MessageHeader {
+                    channel_id: channels[channel_id],
+                    sequence: *sequence,
+                    log_time: *log_time,
+                    publish_time: *log_time,
+                };
+                let text = std::str::from_utf8(data).unwrap();
+                let data = if k == target { edit(text) } else { text.to_string() };
+                w.write_to_known_channel(&header, data.as_bytes()).unwrap();
+                k += 1;
+            }
+            Item::Metadata { name, fields, .. } => {
+                w.write_metadata(&mcap::records::Metadata { name: name.clone(), metadata: fields.clone() }).unwrap();
+            }
+        }
+    }
+    w.finish().unwrap();
+}
+
+#[test]
+fn replay_is_bit_exact_and_names_the_first_divergent_record() {
+    let dir = temp("replay");
+    run(&root().join("scenarios/chain.toml"), &dir, "episodes");
+    let file = dir.join("run.mcap");
+    let (code, out, err) = tenon(&["replay", file.to_str().unwrap()]);
+    assert_eq!(code, 0, "{out}{err}");
+    let log = tenon::log::read_run(&file).unwrap();
+    let records = log.sequence.len() - 1; // the closing /run/summary is the writer's, not the pipeline's
+    let stages = log.messages("/digest").len();
+    assert!(out.contains(&format!("bit-exact: {records} of {records} logged records reproduced; {stages} stage digests matched")), "{out}");
+
+    // One learning episode's cost changed in the file: replay must stop exactly there.
+    let target = log.sequence.iter().position(|m| m.topic == "/learn/robust/episode").unwrap() + 3;
+    let tampered = dir.join("tampered.mcap");
+    tamper(&file, &tampered, target, |text| {
+        let mut v: serde_json::Value = serde_json::from_str(text).unwrap();
+        v["cost"] = (v["cost"].as_f64().unwrap() + 0.5).into();
+        v.to_string()
+    });
+    let (code, out, _) = tenon(&["replay", tampered.to_str().unwrap()]);
+    assert_eq!(code, 3, "{out}");
+    assert!(out.contains(&format!("DIVERGED at record {target} of {records} (the first {target} match)")), "{out}");
+    assert!(out.contains("stage    learn") && out.contains("channel  /learn/robust/episode (message 3 of that channel)"), "{out}");
+    assert!(out.contains("field    cost") && out.contains("reproduce: tenon run"), "{out}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn spot_checks_re_simulate_peg_transitions_from_their_logged_inputs() {
+    let dir = temp("spot");
+    run(&root().join("scenarios/peg_in_hole.toml"), &dir, "full");
+    let file = dir.join("run.mcap");
+    let (code, out, err) = tenon(&["replay", file.to_str().unwrap(), "--spot", "100"]);
+    assert_eq!(code, 0, "{out}{err}");
+    assert!(out.contains("bit-exact: next state, discrete outcome and cost equal in all 100"), "{out}");
+    // A transition whose logged state was altered is caught.
+    let log = tenon::log::read_run(&file).unwrap();
+    let target = log.sequence.iter().position(|m| m.topic == "/eval/robust/transition" && m.value["t"] == 0).unwrap();
+    let tampered = dir.join("tampered.mcap");
+    tamper(&file, &tampered, target, |text| {
+        let mut v: serde_json::Value = serde_json::from_str(text).unwrap();
+        v["state"]["peg"][0] = (v["state"]["peg"][0].as_f64().unwrap() + 1e-6).into();
+        v.to_string()
+    });
+    let (code, out, _) = tenon(&["replay", tampered.to_str().unwrap(), "--spot", "20000"]);
+    assert_eq!(code, 3, "{out}");
+    assert!(out.contains("differs: /eval/robust/transition"), "{out}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn diff_says_identical_or_what_moved() {
+    let dir = temp("diff");
+    let tiger = root().join("scenarios/tiger.toml");
+    run(&tiger, &dir.join("a"), "episodes");
+    run(&tiger, &dir.join("b"), "episodes");
+    let (a, b) = (dir.join("a"), dir.join("b"));
+    let (code, out, _) = tenon(&["diff", a.to_str().unwrap(), b.to_str().unwrap()]);
+    assert_eq!((code, out.as_str()), (0, "identical: same scenario, same digest for every stage, same records\n"));
+
+    // More simulations for one tree: only that tree, its evaluation rows and the run digest move.
+    let text = std::fs::read_to_string(&tiger).unwrap().replace("trees.tree-d3.simulations = 100000", "trees.tree-d3.simulations = 60000");
+    let more = dir.join("more.toml");
+    std::fs::write(&more, text).unwrap();
+    run(&more, &dir.join("c"), "episodes");
+    let (code, out, _) = tenon(&["diff", a.to_str().unwrap(), dir.join("c").to_str().unwrap(), "--format", "json"]);
+    assert_eq!(code, 0);
+    let d: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(d["identical"], false);
+    let keys: Vec<&str> = d["scenario"].as_array().unwrap().iter().map(|k| k["key"].as_str().unwrap()).collect();
+    assert_eq!(keys, ["trees.tree-d3.simulations"]);
+    let changed: Vec<&str> =
+        d["digests"].as_array().unwrap().iter().filter(|r| r["a"] != r["b"]).map(|r| r["stage"].as_str().unwrap()).collect();
+    assert!(
+        changed.contains(&"tree/tree-d3") && changed.contains(&"run") && !changed.iter().any(|s| s.starts_with("learn/")),
+        "{changed:?}"
+    );
+    let tree = d["trees"].as_array().unwrap().iter().find(|t| t["tree"] == "tree-d3").unwrap();
+    assert_ne!(tree["root_visits"][0], tree["root_visits"][1]);
+    let untouched = d["trees"].as_array().unwrap().iter().find(|t| t["tree"] == "bamcp-d3").unwrap();
+    assert_eq!(untouched["root_visits"][0], untouched["root_visits"][1]);
+    let _ = std::fs::remove_dir_all(&dir);
+}
