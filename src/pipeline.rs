@@ -58,25 +58,92 @@ pub trait Progress: Sync {
 pub struct Quiet;
 impl Progress for Quiet {}
 
+/// A stage of the pipeline, in data-flow order.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Stage {
+    Learn,
+    Policies,
+    Jtables,
+    Plan,
+    Eval,
+}
+
+impl Stage {
+    pub const ALL: [Stage; 5] = [Stage::Learn, Stage::Policies, Stage::Jtables, Stage::Plan, Stage::Eval];
+
+    /// The name used for log topics' stage (`audit::stage_of`) and in messages.
+    pub fn name(self) -> &'static str {
+        match self {
+            Stage::Learn => "learn",
+            Stage::Policies => "policies",
+            Stage::Jtables => "jtables",
+            Stage::Plan => "plan",
+            Stage::Eval => "eval",
+        }
+    }
+}
+
+impl RunOutput {
+    /// An output holding nothing yet but the scenario's digest.
+    pub fn empty(scenario: &Scenario) -> RunOutput {
+        RunOutput {
+            scenario_digest: scenario.digest(),
+            learned: BTreeMap::new(),
+            policies: BTreeMap::new(),
+            jtables: BTreeMap::new(),
+            trees: BTreeMap::new(),
+            evals: Vec::new(),
+            digests: BTreeMap::new(),
+            timings: Vec::new(),
+        }
+    }
+}
+
 /// Runs every stage of `scenario` on `model`, logging to `rec` (a `NullRecorder` keeps nothing).
 pub fn run<M: Model>(model: &M, scenario: &Scenario, rec: &mut (dyn Recorder + Send), progress: &dyn Progress) -> RunOutput {
-    let seed = scenario.seed;
-    let mut out = RunOutput {
-        scenario_digest: scenario.digest(),
-        learned: BTreeMap::new(),
-        policies: BTreeMap::new(),
-        jtables: BTreeMap::new(),
-        trees: BTreeMap::new(),
-        evals: Vec::new(),
-        digests: BTreeMap::new(),
-        timings: Vec::new(),
-    };
+    let mut out = RunOutput::empty(scenario);
     let digest = out.scenario_digest.clone();
     note_digest(rec, &mut out, "scenario", digest);
-    let theta_grid = ThetaGrid::new(&scenario.theta.grid.edges, &scenario.theta.prior);
+    for stage in Stage::ALL {
+        run_stage(model, scenario, stage, &mut out, rec, progress);
+    }
+    let run_digest = codec::digest(&out.digests);
+    note_digest(rec, &mut out, "run", run_digest);
+    rec.boundary();
+    out
+}
 
-    // Learn: learners in parallel, each sequential in its episodes.
+/// Runs one stage, reading what earlier stages left in `out` and adding its own results.
+pub fn run_stage<M: Model>(
+    model: &M,
+    scenario: &Scenario,
+    stage: Stage,
+    out: &mut RunOutput,
+    rec: &mut (dyn Recorder + Send),
+    progress: &dyn Progress,
+) {
     let clock = Clock::start(model);
+    let transitions = match stage {
+        Stage::Learn => learn_stage(model, scenario, out, rec, progress),
+        Stage::Policies => {
+            policies_stage(model, scenario, out, rec);
+            return;
+        }
+        Stage::Jtables => jtables_stage(model, scenario, out, rec, progress),
+        Stage::Plan => plan_stage(model, scenario, out, rec, progress),
+        Stage::Eval => eval_stage(model, scenario, out, rec, progress),
+    };
+    timing(out, model, stage.name(), clock, transitions);
+}
+
+/// Learners in parallel, each sequential in its episodes. Returns the transitions simulated.
+fn learn_stage<M: Model>(
+    model: &M,
+    scenario: &Scenario,
+    out: &mut RunOutput,
+    rec: &mut (dyn Recorder + Send),
+    progress: &dyn Progress,
+) -> u64 {
     let tick = |n: u64| progress.advance(n);
     progress.stage("learn", scenario.learners.values().map(|l| u64::from(l.episodes)).sum());
     let learners: Vec<_> = scenario.learners.iter().collect();
@@ -86,7 +153,7 @@ pub fn run<M: Model>(model: &M, scenario: &Scenario, rec: &mut (dyn Recorder + S
             .par_iter()
             .enumerate()
             .map(|(i, (name, spec))| {
-                let output = learn(model, name, spec, seed, &mut ordered.lane(i), &tick);
+                let output = learn(model, name, spec, scenario.seed, &mut ordered.lane(i), &tick);
                 ((*name).clone(), output)
             })
             .collect()
@@ -95,13 +162,15 @@ pub fn run<M: Model>(model: &M, scenario: &Scenario, rec: &mut (dyn Recorder + S
     let mut transitions = 0;
     for (name, output) in learned {
         transitions += output.transitions;
-        note_digest(rec, &mut out, &format!("learn/{name}"), codec::digest(&(&output.q, &output.policy)));
+        note_digest(rec, out, &format!("learn/{name}"), codec::digest(&(&output.q, &output.policy)));
         out.policies.insert(name.clone(), output.policy.clone());
         out.learned.insert(name, output);
     }
-    timing(&mut out, model, "learn", clock, transitions);
+    transitions
+}
 
-    // Policies: fixed ones, then mirrors (of learned or fixed policies).
+/// Fixed policies, then mirrors (of learned or fixed policies); every policy logged.
+fn policies_stage<M: Model>(model: &M, scenario: &Scenario, out: &mut RunOutput, rec: &mut (dyn Recorder + Send)) {
     for (name, spec) in &scenario.fixed_policies {
         out.policies.insert(name.clone(), fixed_policy(model, name, spec));
     }
@@ -114,12 +183,21 @@ pub fn run<M: Model>(model: &M, scenario: &Scenario, rec: &mut (dyn Recorder + S
     }
     let policy_digests: Vec<(String, String)> = out.policies.iter().map(|(n, p)| (format!("policy/{n}"), codec::digest(p))).collect();
     for (stage, digest) in policy_digests {
-        note_digest(rec, &mut out, &stage, digest);
+        note_digest(rec, out, &stage, digest);
     }
     rec.boundary();
+}
 
-    // J tables for every policy in a policy set, cells in parallel.
-    let clock = Clock::start(model);
+/// J tables for every policy in a policy set, cells in parallel.
+fn jtables_stage<M: Model>(
+    model: &M,
+    scenario: &Scenario,
+    out: &mut RunOutput,
+    rec: &mut (dyn Recorder + Send),
+    progress: &dyn Progress,
+) -> u64 {
+    let tick = |n: u64| progress.advance(n);
+    let theta_grid = ThetaGrid::new(&scenario.theta.grid.edges, &scenario.theta.prior);
     let needed: Vec<&String> = {
         let mut names: Vec<&String> = scenario.policy_sets.values().flatten().collect();
         names.sort();
@@ -142,7 +220,7 @@ pub fn run<M: Model>(model: &M, scenario: &Scenario, rec: &mut (dyn Recorder + S
             theta_grid: &theta_grid,
             spec: &scenario.jtables,
             step_cost: scenario.costs.step,
-            seed,
+            seed: scenario.seed,
         });
         transitions += table.transitions;
         for cell in 0..table.cells as usize {
@@ -152,16 +230,25 @@ pub fn run<M: Model>(model: &M, scenario: &Scenario, rec: &mut (dyn Recorder + S
                 Record::Json(json!({ "cell": cell, "low": theta_grid.edges[cell], "high": theta_grid.edges[cell + 1], "value": &table.value[row.clone()], "visits": &table.visits[row] })),
             );
         }
-        note_digest(rec, &mut out, &format!("jtable/{name}"), codec::digest(&table));
+        note_digest(rec, out, &format!("jtable/{name}"), codec::digest(&table));
         rec.boundary();
         out.jtables.insert(name.clone(), table);
     }
     progress.finish_stage();
     rec.boundary();
-    timing(&mut out, model, "jtables", clock, transitions);
+    transitions
+}
 
-    // Trees: in parallel, each sequential in its simulations.
-    let clock = Clock::start(model);
+/// Trees in parallel, each sequential in its simulations.
+fn plan_stage<M: Model>(
+    model: &M,
+    scenario: &Scenario,
+    out: &mut RunOutput,
+    rec: &mut (dyn Recorder + Send),
+    progress: &dyn Progress,
+) -> u64 {
+    let tick = |n: u64| progress.advance(n);
+    let theta_grid = ThetaGrid::new(&scenario.theta.grid.edges, &scenario.theta.prior);
     progress.stage("plan", scenario.trees.values().map(|t| u64::from(t.simulations)).sum());
     let trees: Vec<_> = scenario.trees.iter().collect();
     let ordered = Ordered::new(rec, trees.len());
@@ -171,7 +258,7 @@ pub fn run<M: Model>(model: &M, scenario: &Scenario, rec: &mut (dyn Recorder + S
         .map(|(i, (name, spec))| {
             let mut lane = ordered.lane(i);
             let set = &scenario.policy_sets[&spec.policy_set];
-            let mut rng = crate::rng::Stream::derive(seed, "plan", &format!("{name}/root"), 0);
+            let mut rng = crate::rng::Stream::derive(scenario.seed, "plan", &format!("{name}/root"), 0);
             let input = SearchInput {
                 model,
                 name,
@@ -184,7 +271,7 @@ pub fn run<M: Model>(model: &M, scenario: &Scenario, rec: &mut (dyn Recorder + S
                     LeafSpec::Rollout { policy, step_cap } => Some((&out.policies[policy], *step_cap)),
                 },
                 root: model.initial(scenario.evaluation.start, 0.0, &mut rng),
-                seed,
+                seed: scenario.seed,
                 tick: &tick,
             };
             let (tree, n) = search(&input, &mut lane);
@@ -198,34 +285,38 @@ pub fn run<M: Model>(model: &M, scenario: &Scenario, rec: &mut (dyn Recorder + S
     let mut transitions = 0;
     for (name, tree, n) in grown {
         transitions += n;
-        note_digest(rec, &mut out, &format!("tree/{name}"), codec::digest(&tree));
+        note_digest(rec, out, &format!("tree/{name}"), codec::digest(&tree));
         out.trees.insert(name, tree);
     }
     rec.boundary();
-    timing(&mut out, model, "plan", clock, transitions);
+    transitions
+}
 
-    // Evaluation: rows in order, episodes in parallel.
-    let clock = Clock::start(model);
+/// Evaluation rows in order, episodes in parallel.
+fn eval_stage<M: Model>(
+    model: &M,
+    scenario: &Scenario,
+    out: &mut RunOutput,
+    rec: &mut (dyn Recorder + Send),
+    progress: &dyn Progress,
+) -> u64 {
+    let tick = |n: u64| progress.advance(n);
+    let theta_grid = ThetaGrid::new(&scenario.theta.grid.edges, &scenario.theta.prior);
     let bins = scenario.evaluation.bins.clone().unwrap_or_else(|| theta_grid.edges.clone());
     let spec = &scenario.evaluation;
     let mut transitions = 0;
     for row in &spec.policies {
         progress.stage(&format!("eval {row}"), u64::from(spec.episodes));
-        let job = EvalJob { spec, bins: &bins, seed, tick: &tick };
-        let output = evaluate(model, row, || controller_for(scenario, &out, &theta_grid, row), &job, rec);
+        let job = EvalJob { spec, bins: &bins, seed: scenario.seed, tick: &tick };
+        let output = evaluate(model, row, || controller_for(scenario, out, &theta_grid, row), &job, rec);
         progress.finish_stage();
         transitions += output.transitions;
         rec.push(&format!("/eval/{row}/summary"), Record::Json(serde_json::to_value(&output.tally).expect("tally serialises")));
-        note_digest(rec, &mut out, &format!("eval/{row}"), codec::digest(&(&output.episodes, &output.tally)));
+        note_digest(rec, out, &format!("eval/{row}"), codec::digest(&(&output.episodes, &output.tally)));
         rec.boundary();
         out.evals.push(output);
     }
-    timing(&mut out, model, "eval", clock, transitions);
-
-    let run_digest = codec::digest(&out.digests);
-    note_digest(rec, &mut out, "run", run_digest);
-    rec.boundary();
-    out
+    transitions
 }
 
 /// Records a stage's digest in the output and on `/digest`, the moment it is known, so a

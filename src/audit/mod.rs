@@ -9,5 +9,5 @@ mod spot;
 
 pub use diff::{RunDiff, diff_runs};
 pub use first_difference::first_difference;
-pub use replay::{Divergence, ReplayReport, replay, stage_of};
+pub use replay::{Divergence, ReplayReport, replay, replay_stage, stage_of};
 pub use spot::{SpotReport, spot_check};

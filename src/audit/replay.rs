@@ -155,6 +155,105 @@ pub fn replay(log: &RunLog, progress: &dyn Progress) -> Result<ReplayReport> {
         digests_matched: Vec::new(),
     };
     crate::run_scenario(&scenario, &mut comparer, progress);
+    Ok(finish(comparer, log))
+}
+
+/// The stage a `/digest` record's `stage` field belongs to (`learn/robust` → learn).
+fn digest_stage(name: &str) -> &'static str {
+    match name.split('/').next().unwrap_or_default() {
+        "learn" => "learn",
+        "policy" => "policies",
+        "jtable" => "jtables",
+        "tree" => "plan",
+        "eval" => "eval",
+        _ => "run",
+    }
+}
+
+/// Replays one stage from its logged inputs: the policies, J tables and trees the log holds
+/// stand in for the stages before it, and only that stage's records are compared. `learn`
+/// needs no inputs; `jtables` needs the learners' Q tables (for the `q` fallback), which the log
+/// does not hold, so it is refused unless the scenario uses the `cap` fallback.
+pub fn replay_stage(log: &RunLog, stage: crate::pipeline::Stage, progress: &dyn Progress) -> Result<ReplayReport> {
+    use crate::pipeline::Stage;
+    let scenario = log.scenario()?;
+    let level = logged_level(log)?;
+    if stage == Stage::Jtables && scenario.jtables.fallback == crate::scenario::Fallback::Q {
+        return Err(Error::Usage(
+            "--stage jtables: the J tables' fallback reads the learners' Q tables, which the log does not hold; replay the whole run"
+                .into(),
+        ));
+    }
+    let name = stage.name();
+    let expected: Vec<&Logged> = log
+        .sequence
+        .iter()
+        .filter(|m| {
+            if m.topic == "/digest" {
+                digest_stage(m.value["stage"].as_str().unwrap_or_default()) == name
+            } else {
+                stage_of(&m.topic) == name
+            }
+        })
+        .collect();
+    let mut comparer = Comparer {
+        expected,
+        level,
+        next: 0,
+        per_topic: Default::default(),
+        complete: log.truncated.is_none(),
+        divergence: None,
+        digests_matched: Vec::new(),
+    };
+    crate::model::with_model(&scenario, StageJob { log, scenario: &scenario, stage, rec: &mut comparer, progress })?;
+    Ok(finish(comparer, log))
+}
+
+struct StageJob<'a, 'c> {
+    log: &'a RunLog,
+    scenario: &'a crate::Scenario,
+    stage: crate::pipeline::Stage,
+    rec: &'a mut Comparer<'c>,
+    progress: &'a dyn Progress,
+}
+
+impl crate::model::WithModel for StageJob<'_, '_> {
+    type Output = Result<()>;
+    fn call<M: crate::model::Model>(self, model: &M) -> Result<()> {
+        use crate::pipeline::Stage;
+        let mut out = crate::pipeline::RunOutput::empty(self.scenario);
+        let before = Stage::ALL.iter().position(|s| *s == self.stage).expect("a stage");
+        let needs = |s: Stage| Stage::ALL[..before].contains(&s);
+        if needs(Stage::Policies) {
+            for topic in self.log.topics.keys().filter_map(|t| t.strip_prefix("/policy/")) {
+                out.policies.insert(topic.to_string(), self.log.policy(topic)?);
+            }
+        }
+        if needs(Stage::Jtables) {
+            let fallback = f64::from(self.scenario.jtables.step_cap) * self.scenario.costs.step;
+            for topic in self.log.topics.keys().filter_map(|t| t.strip_prefix("/jtable/")) {
+                let mut table = self.log.jtable(topic)?;
+                table.fallback = fallback;
+                out.jtables.insert(topic.to_string(), table);
+            }
+        }
+        if needs(Stage::Plan) {
+            for name in self.scenario.trees.keys() {
+                out.trees.insert(name.clone(), self.log.tree(self.scenario, model.num_states(), name)?);
+            }
+        }
+        if self.stage == Stage::Policies {
+            return Err(Error::Usage(
+                "--stage policies: policies are derived from the learners' Q tables; replay `learn` (or the whole run)".into(),
+            ));
+        }
+        crate::pipeline::run_stage(model, self.scenario, self.stage, &mut out, self.rec, self.progress);
+        Ok(())
+    }
+}
+
+/// Closes a comparison: a log with records the replay never produced diverges there.
+fn finish(mut comparer: Comparer<'_>, log: &RunLog) -> ReplayReport {
     let logged = comparer.expected.len();
     if comparer.divergence.is_none() && comparer.next < logged {
         let m = comparer.expected[comparer.next];
@@ -170,11 +269,11 @@ pub fn replay(log: &RunLog, progress: &dyn Progress) -> Result<ReplayReport> {
         });
     }
     let matched = comparer.divergence.as_ref().map_or(comparer.next.min(logged), |d| d.index);
-    Ok(ReplayReport {
+    ReplayReport {
         logged,
         matched,
         digests_matched: comparer.digests_matched,
         divergence: comparer.divergence,
         truncated: log.truncated.clone(),
-    })
+    }
 }

@@ -2,7 +2,7 @@
 //! record is reproduced bit for bit, else exit 3 with the first divergent record.
 
 use super::progress::Bars;
-use crate::audit::{replay as replay_run, spot_check};
+use crate::audit::{replay as replay_run, replay_stage, spot_check};
 use crate::error::{Error, Result};
 use crate::log::read_run_partial;
 use clap::Args;
@@ -16,6 +16,10 @@ pub struct ReplayArgs {
     /// each on its own from its logged input. Needs a `--log full` run of a noise-free model.
     #[arg(long)]
     spot: Option<usize>,
+    /// Replay one stage from its logged inputs (the log's policies, J tables and trees stand in
+    /// for the stages before it): learn, plan or eval.
+    #[arg(long, value_enum)]
+    stage: Option<crate::pipeline::Stage>,
     /// Seed of the spot-check sample.
     #[arg(long, default_value_t = 0)]
     spot_seed: u64,
@@ -56,9 +60,13 @@ pub fn replay(args: ReplayArgs) -> Result<()> {
     let threads = args.threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads.max(1)).build().map_err(|e| Error::Usage(e.to_string()))?;
     let bars = Bars::new();
-    let report = pool.install(|| replay_run(&log, &bars))?;
+    let report = match args.stage {
+        Some(stage) => pool.install(|| replay_stage(&log, stage, &bars))?,
+        None => pool.install(|| replay_run(&log, &bars))?,
+    };
     let level = log.metadata.get("level").cloned().unwrap_or_default();
-    println!("replay of {} ({} level, seed {})", file.display(), level, log.metadata.get("seed").map_or("?", String::as_str));
+    let what = args.stage.map_or(String::new(), |s| format!(" (stage {} from its logged inputs)", s.name()));
+    println!("replay of {}{what} ({} level, seed {})", file.display(), level, log.metadata.get("seed").map_or("?", String::as_str));
     if let Some((offset, reason)) = &report.truncated {
         println!("the file is partial: it stops at byte {offset} of {} ({reason})", log.bytes);
     }

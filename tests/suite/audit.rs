@@ -68,6 +68,30 @@ fn replay_is_bit_exact_and_names_the_first_divergent_record() {
     let records = log.sequence.len() - 1; // the closing /run/summary is the writer's, not the pipeline's
     let stages = log.messages("/digest").len();
     assert!(out.contains(&format!("bit-exact: {records} of {records} logged records reproduced; {stages} stage digests matched")), "{out}");
+    // One stage at a time, from the logged policies, J tables and trees.
+    for stage in ["learn", "plan", "eval"] {
+        let (code, out, err) = tenon(&["replay", file.to_str().unwrap(), "--stage", stage]);
+        assert_eq!(code, 0, "{stage}: {out}{err}");
+        let n = log.sequence.iter().filter(|m| tenon::audit::stage_of(&m.topic) == stage).count();
+        assert!(
+            out.contains(&format!(
+                "bit-exact: {}",
+                n + log
+                    .messages("/digest")
+                    .iter()
+                    .filter(|d| {
+                        let s = d["stage"].as_str().unwrap();
+                        s.starts_with(match stage {
+                            "plan" => "tree/",
+                            "learn" => "learn/",
+                            _ => "eval/",
+                        })
+                    })
+                    .count()
+            )),
+            "{stage}: {out}"
+        );
+    }
 
     // One learning episode's cost changed in the file: replay must stop exactly there.
     let target = log.sequence.iter().position(|m| m.topic == "/learn/robust/episode").unwrap() + 3;
