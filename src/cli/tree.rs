@@ -27,9 +27,14 @@ pub struct TreeArgs {
     /// Which tree; default: the first tree in the evaluation's rows.
     #[arg(long)]
     tree: Option<String>,
-    /// Node path from the root: action,outcome,action,outcome,…
+    /// Node path from the root: action,outcome,action,outcome,… (outcomes as printed: a state
+    /// tuple such as (5,4,5,1,2,2), GOAL or OUTSIDE; quote the argument for the shell).
     #[arg(long)]
     path: Option<String>,
+    /// Instead of a subtree: the K (`--top`, default 5) most visited nodes where the leaf rule
+    /// picks this policy.
+    #[arg(long)]
+    leaf_picks: Option<String>,
     /// Levels below the selected node to show.
     #[arg(long, default_value_t = 1)]
     depth: u32,
@@ -81,7 +86,25 @@ impl WithModel for View<'_> {
         let grid = ThetaGrid::new(&self.scenario.theta.grid.edges, &self.scenario.theta.prior);
         let start = resolve(model, &tree, self.args.path.as_deref())?;
         let mut nodes = Vec::new();
-        collect(&tree, start, self.args.depth, self.args.top, &mut nodes);
+        match &self.args.leaf_picks {
+            None => collect(&tree, start, self.args.depth, self.args.top, &mut nodes),
+            Some(wanted) => {
+                let k = set.iter().position(|p| p == wanted).ok_or_else(|| {
+                    Error::Usage(format!("--leaf-picks: expected a policy of {} ({}), found `{wanted}`", spec.policy_set, set.join(", ")))
+                })?;
+                if jtables.is_empty() {
+                    return Err(Error::Usage(format!("--leaf-picks: tree `{name}` has a rollout leaf, not the Bayesian leaf rule")));
+                }
+                let refs: Vec<_> = jtables.iter().collect();
+                let mut found: Vec<(u32, u32)> = (0..tree.len())
+                    .filter(|n| !tree.is_terminal(*n))
+                    .filter(|n| best_policy(&posterior(&tree, &grid.mass, *n), &refs, tree.outcome[*n as usize]).policy == k)
+                    .map(|n| (tree.visits(n) + tree.arrivals_total(n), n))
+                    .collect();
+                found.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
+                nodes.extend(found.into_iter().take(self.args.top.unwrap_or(5)).map(|(_, n)| n));
+            }
+        }
         let described: Vec<Value> = nodes
             .iter()
             .map(|n| {
@@ -104,7 +127,7 @@ impl WithModel for View<'_> {
 
 fn resolve<M: Model>(model: &M, tree: &Tree, path: Option<&str>) -> Result<u32> {
     let Some(path) = path.filter(|p| !p.is_empty()) else { return Ok(ROOT) };
-    let parts: Vec<&str> = path.split(',').map(str::trim).collect();
+    let parts = split_path(path);
     let mut node = ROOT;
     for pair in parts.chunks(2) {
         let action = model
@@ -127,6 +150,24 @@ fn resolve<M: Model>(model: &M, tree: &Tree, path: Option<&str>) -> Result<u32> 
         };
     }
     Ok(node)
+}
+
+/// Splits `a,(1,2),b,GOAL` at the commas outside parentheses.
+fn split_path(path: &str) -> Vec<&str> {
+    let (mut parts, mut depth, mut start) = (Vec::new(), 0i32, 0);
+    for (i, c) in path.char_indices() {
+        match c {
+            '(' => depth += 1,
+            ')' => depth -= 1,
+            ',' if depth == 0 => {
+                parts.push(path[start..i].trim());
+                start = i + 1;
+            }
+            _ => {}
+        }
+    }
+    parts.push(path[start..].trim());
+    parts
 }
 
 fn collect(tree: &Tree, node: u32, depth: u32, top: Option<usize>, out: &mut Vec<u32>) {
@@ -234,4 +275,13 @@ fn dot(name: &str, nodes: &[Value]) -> String {
         }
     }
     s + "}\n"
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn paths_split_at_commas_outside_state_tuples() {
+        assert_eq!(super::split_path("left, (4,5,5,1,0,2),cw,GOAL"), ["left", "(4,5,5,1,0,2)", "cw", "GOAL"]);
+        assert_eq!(super::split_path("listen,heard-left"), ["listen", "heard-left"]);
+    }
 }
