@@ -78,7 +78,7 @@ pub struct TreeDiff {
 }
 
 impl TreeDiff {
-    fn unchanged(&self) -> bool {
+    pub fn unchanged(&self) -> bool {
         self.nodes_a == self.nodes_b
             && self.greedy_changed.is_empty()
             && self.leaf_changed.is_empty()
@@ -106,7 +106,7 @@ pub struct EvalDiff {
 }
 
 impl EvalDiff {
-    fn unchanged(&self) -> bool {
+    pub fn unchanged(&self) -> bool {
         self.success_pct[0] == self.success_pct[1] && self.mean_steps[0] == self.mean_steps[1] && self.bins.is_empty()
     }
 }

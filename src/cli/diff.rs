@@ -36,7 +36,7 @@ pub fn diff(args: DiffArgs) -> Result<()> {
 }
 
 fn opt(v: &Option<String>) -> &str {
-    v.as_deref().unwrap_or("(absent)")
+    v.as_deref().unwrap_or("(none)")
 }
 
 fn text(d: &RunDiff) -> String {
@@ -57,17 +57,18 @@ fn text(d: &RunDiff) -> String {
     }
     match &d.first_divergent {
         Some(f) => {
-            let _ = writeln!(
-                s,
-                "first divergent {}: {} #{} (episode {}, t {}): {}: {} -> {}",
-                f.kind, f.topic, f.index, f.episode, f.t, f.field, f.a, f.b
-            );
+            let at = if f.t.is_null() { format!("episode {}", f.episode) } else { format!("episode {}, t {}", f.episode, f.t) };
+            let _ = writeln!(s, "first divergent {}: {} #{} ({at}): {}: {} -> {}", f.kind, f.topic, f.index, f.field, f.a, f.b);
         }
         None => {
             let _ = writeln!(s, "transitions/episodes: the logged ones are identical");
         }
     }
-    for t in &d.trees {
+    let quiet_trees: Vec<&str> = d.trees.iter().filter(|t| t.unchanged()).map(|t| t.tree.as_str()).collect();
+    if !quiet_trees.is_empty() {
+        let _ = writeln!(s, "trees unchanged: {}", quiet_trees.join(", "));
+    }
+    for t in d.trees.iter().filter(|t| !t.unchanged()) {
         let _ = writeln!(
             s,
             "tree {}: nodes {} -> {} ({} in both), root N {} -> {}",
@@ -86,7 +87,11 @@ fn text(d: &RunDiff) -> String {
             let _ = writeln!(s, "  largest Q change: {} at {}: {:.4} -> {:.4}", c.action, c.path, c.a, c.b);
         }
     }
-    for e in &d.evals {
+    let quiet_rows: Vec<&str> = d.evals.iter().filter(|e| e.unchanged()).map(|e| e.policy.as_str()).collect();
+    if !quiet_rows.is_empty() {
+        let _ = writeln!(s, "evaluation unchanged: {}", quiet_rows.join(", "));
+    }
+    for e in d.evals.iter().filter(|e| !e.unchanged()) {
         let _ = writeln!(
             s,
             "eval {}: success {:.2}% -> {:.2}% ({:+.2} pp), mean steps {:.2} -> {:.2} ({:+.2}), episodes {} -> {}",
