@@ -4,7 +4,7 @@
 
 use crate::error::{Error, Result};
 use crate::grid::ThetaGrid;
-use crate::log::{RunLog, read_run};
+use crate::log::{RunLog, read_run_partial};
 use crate::model::{Model, WithModel, outcome_label};
 use crate::plan::{ROOT, Tree, best_policy, posterior};
 use crate::scenario::{LeafSpec, Scenario};
@@ -22,7 +22,7 @@ pub enum Format {
 
 #[derive(Args)]
 pub struct TreeArgs {
-    /// A run.mcap, or the run directory holding it.
+    /// A run.mcap (or a killed run's run.mcap.part), or the run directory holding it.
     run: PathBuf,
     /// Which tree; default: the first tree in the evaluation's rows.
     #[arg(long)]
@@ -47,7 +47,11 @@ pub struct TreeArgs {
 
 pub fn tree(args: TreeArgs) -> Result<()> {
     let file = if args.run.is_dir() { args.run.join("run.mcap") } else { args.run.clone() };
-    let log = read_run(&file)?;
+    // A killed run's trees are usable as soon as their stage finished.
+    let log = read_run_partial(&file)?;
+    if let Some((offset, reason)) = &log.truncated {
+        eprintln!("note: {} is partial (it stops at byte {offset}: {reason}); showing what it holds", file.display());
+    }
     let scenario = log.scenario()?;
     let output = crate::model::with_model(&scenario, View { args: &args, log: &log, scenario: &scenario })?;
     print!("{output}");
