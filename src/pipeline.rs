@@ -8,11 +8,11 @@
 use crate::codec;
 use crate::eval::{EvalJob, EvalOutput, evaluate};
 use crate::grid::ThetaGrid;
-use crate::learn::{Controller, JTable, JTableInput, LearnOutput, Policy, estimate_jtable, fixed_policy, learn, mirror_policy};
+use crate::learn::{Controller, JTable, JTableInput, LearnOutput, Policy, QFallback, estimate_jtable, fixed_policy, learn, mirror_policy};
 use crate::model::{Model, WithModel};
 use crate::plan::{Deployed, Replanner, SearchInput, Tree, search};
 use crate::record::{Ordered, Record, Recorder};
-use crate::scenario::{Fallback, LeafSpec, Scenario};
+use crate::scenario::{Fallback, LeafSpec, Prior, Scenario};
 use rayon::prelude::*;
 use serde::Serialize;
 use serde_json::json;
@@ -213,7 +213,7 @@ fn jtables_stage<M: Model>(
         };
         let table = estimate_jtable(&JTableInput {
             model,
-            q_fallback: q_fallback.as_deref(),
+            q_fallback: q_fallback.as_ref().map(|(values, covers)| QFallback { values, covers }),
             tick: &tick,
             policy: &out.policies[name],
             prior: &scenario.theta.prior,
@@ -352,14 +352,32 @@ pub fn controller_for<'a>(scenario: &'a Scenario, out: &'a RunOutput, theta_grid
 }
 
 /// min_u Q(s, u) per state for a learned policy, or for a mirror from its original's table read
-/// through the mirror map; `None` for fixed policies.
-fn fallback_from_q<M: Model>(model: &M, scenario: &Scenario, learned: &BTreeMap<String, LearnOutput>, name: &str) -> Option<Vec<f64>> {
+/// through the mirror map, with the θ cells its learner's belief covers (mirrored for a mirror);
+/// `None` for fixed policies.
+fn fallback_from_q<M: Model>(
+    model: &M,
+    scenario: &Scenario,
+    learned: &BTreeMap<String, LearnOutput>,
+    name: &str,
+) -> Option<(Vec<f64>, Vec<bool>)> {
     let states = model.num_states();
+    let covers = |belief: &Prior| ThetaGrid::new(&scenario.theta.grid.edges, belief).mass.iter().map(|m| *m > 0.0).collect();
     if let Some(own) = learned.get(name) {
-        return Some((0..states).map(|s| own.q.min_value(s)).collect());
+        let belief = &scenario.learners[name].belief;
+        return Some(((0..states).map(|s| own.q.min_value(s)).collect(), covers(belief)));
     }
-    let original = learned.get(&scenario.mirrors.get(name)?.of)?;
-    Some((0..states).map(|s| original.q.min_value(model.mirror_state(s).expect("mirrors need a mirror map"))).collect())
+    let of = &scenario.mirrors.get(name)?.of;
+    let original = learned.get(of)?;
+    let values = (0..states).map(|s| original.q.min_value(model.mirror_state(s).expect("mirrors need a mirror map"))).collect();
+    Some((values, covers(&mirrored(&scenario.learners[of].belief))))
+}
+
+/// The belief over −θ: the mirror image of a policy sees the hole on the other side.
+fn mirrored(belief: &Prior) -> Prior {
+    match belief {
+        Prior::Uniform { low, high } => Prior::Uniform { low: -high, high: -low },
+        Prior::Points { points, weights } => Prior::Points { points: points.iter().map(|p| -p).collect(), weights: weights.clone() },
+    }
 }
 
 /// CPU seconds this process has used so far (all threads), from /proc; 0 where unavailable.

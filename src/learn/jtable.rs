@@ -5,10 +5,14 @@
 //! from the prior restricted to the cell and a start from the model's `initial` distribution,
 //! run π to the step cap, and every visit of s adds the cost that followed it. A state never
 //! visited under (π, i) gets the scenario's fallback: `cap` (step cap × step cost, the cost of
-//! an episode that never ends — pessimistic, so the leaf never prefers an unknown value) or `q`
-//! (min_u Q^π(s, u) from the policy's own table, the paper's reconstruction, §2.11). An episode
-//! cut at the step cap adds `truncated_cost` to every cost-to-go in it. The visit count behind
-//! every entry is kept and logged.
+//! an episode that never ends) or `q` (min_u Q^π(s, u) from the policy's own table, the paper's
+//! reconstruction, §2.11). Q^π estimates the cost under the learner's own belief, so it stands in
+//! only for cells that belief covers; in the others an unknown entry costs what a run cut at the
+//! cap costs (`truncated_cost` + step cap × step cost). Otherwise the tree steers to states J
+//! never saw, where a policy learned for θ ∈ [−2, −1] mm claims its ~20 steps for every θ
+//! (the first `paper` run, docs/calibration.md). An episode cut at the step cap adds
+//! `truncated_cost` to every cost-to-go in it. The visit count behind every entry is kept and
+//! logged.
 
 use super::policy::Policy;
 use crate::grid::{self, ThetaGrid};
@@ -47,10 +51,18 @@ pub struct JTableInput<'a, M: Model> {
     pub step_cost: f64,
     /// Per-state fallback values (min_u Q(s, u)) when the scenario asks for `q` and the policy
     /// has a Q table; `None` uses the cap fallback.
-    pub q_fallback: Option<&'a [f64]>,
+    pub q_fallback: Option<QFallback<'a>>,
     /// Called with 1 after each θ cell.
     pub tick: super::Tick<'a>,
     pub seed: u64,
+}
+
+/// min_u Q(s, u) per state, and the θ cells where the learner's belief has mass (where Q is an
+/// estimate of the cost at all).
+#[derive(Clone, Copy)]
+pub struct QFallback<'a> {
+    pub values: &'a [f64],
+    pub covers: &'a [bool],
 }
 
 /// One cell's row of J: (values, visits, transitions). Pure in its inputs; the stream of
@@ -93,7 +105,8 @@ fn estimate_cell<M: Model>(input: &JTableInput<'_, M>, cell: usize, fallback: f6
         .zip(&visits)
         .enumerate()
         .map(|(state, (s, n))| match (*n, input.q_fallback) {
-            (0, Some(q)) => q[state],
+            (0, Some(q)) if q.covers[cell] => q.values[state],
+            (0, Some(_)) => spec.truncated_cost + fallback,
             (0, None) => fallback,
             (n, _) => s / f64::from(n),
         })

@@ -153,3 +153,42 @@ fn the_mirror_map_agrees_with_the_physics() {
     assert!(total >= 200, "enough samples away from edges: {total}");
     assert!(rate >= 0.95, "mirror agreement {rate}");
 }
+
+/// The Q fallback of a J table stands in only where the learner's belief has mass: robust-left
+/// (θ ∈ [−2, −1] mm) may use its Q in cells 0–1, its mirror in cells 6–7; anywhere else an entry
+/// no episode visited costs what a run cut at the cap costs.
+#[test]
+fn q_fallback_is_used_only_inside_the_learners_belief() {
+    let scenario = scenario("peg_in_hole", Some("ci"));
+    let out = super::common::run(&scenario);
+    let unknown = scenario.jtables.truncated_cost + f64::from(scenario.jtables.step_cap) * scenario.costs.step;
+    let q = &out.learned["robust-left"].q;
+    let m = model();
+    for (name, covered) in [("robust-left", [0, 1]), ("robust-left-mirror", [6, 7])] {
+        let table = &out.jtables[name];
+        let (mut outside, mut inside) = (0, 0);
+        for cell in 0..table.cells as usize {
+            for s in 0..table.states {
+                if table.visits[cell * table.states as usize + s as usize] > 0 {
+                    continue;
+                }
+                let own = if name == "robust-left" { s } else { m.mirror_state(s).unwrap() };
+                if covered.contains(&cell) {
+                    assert_eq!(table.get(cell, s), q.min_value(own), "{name} cell {cell} state {s}");
+                    inside += 1;
+                } else {
+                    assert_eq!(table.get(cell, s), unknown, "{name} cell {cell} state {s}");
+                    outside += 1;
+                }
+            }
+        }
+        assert!(inside > 0 && outside > 0);
+    }
+    // robust's belief is the whole prior: its Q stands in everywhere.
+    let robust = &out.jtables["robust"];
+    assert!(
+        (0..robust.cells as usize).all(|c| (0..robust.states).all(
+            |s| robust.visits[c * robust.states as usize + s as usize] > 0 || robust.get(c, s) == out.learned["robust"].q.min_value(s)
+        ))
+    );
+}
