@@ -137,9 +137,13 @@ fn the_cli_names_file_offset_and_expectation_and_exits_2() {
 
     let cut = dir.join("cut.mcap");
     std::fs::write(&cut, &bytes[..bytes.len() * 2 / 3]).unwrap();
-    let (code, err) = tenon(&["tree", cut.to_str().unwrap()]);
+    let (code, err) = tenon(&["report", cut.to_str().unwrap()]);
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("cut.mcap: at byte") && err.contains("tenon recover"), "{err}");
+    // `tenon tree` reads partial files on purpose (a killed run's trees), and says so.
+    let (code, err) = tenon(&["tree", cut.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("cut.mcap is partial (it stops at byte"), "{err}");
 
     let magic = dir.join("magic.mcap");
     let mut b = bytes.clone();
