@@ -40,17 +40,29 @@ pub struct ReplayReport {
     pub truncated: Option<(u64, String)>,
 }
 
+/// (topic segment, `/digest` stage prefix, pipeline stage): how log topics and digest names map
+/// to the stages that wrote them.
+const STAGE_NAMES: [(&str, &str, &str); 5] = [
+    ("learn", "learn", "learn"),
+    ("policy", "policy", "policies"),
+    ("jtable", "jtable", "jtables"),
+    ("plan", "tree", "plan"),
+    ("eval", "eval", "eval"),
+];
+
 /// The pipeline stage a topic belongs to.
 pub fn stage_of(topic: &str) -> &'static str {
-    match topic.split('/').nth(1).unwrap_or_default() {
-        "learn" => "learn",
-        "policy" => "policies",
-        "jtable" => "jtables",
-        "plan" => "plan",
-        "eval" => "eval",
-        "digest" => "digest",
-        _ => "run",
+    let segment = topic.split('/').nth(1).unwrap_or_default();
+    if segment == "digest" {
+        return "digest";
     }
+    STAGE_NAMES.iter().find(|(t, _, _)| *t == segment).map_or("run", |(_, _, stage)| stage)
+}
+
+/// The stage a `/digest` record's `stage` field belongs to (`learn/robust` → learn).
+fn digest_stage(name: &str) -> &'static str {
+    let prefix = name.split('/').next().unwrap_or_default();
+    STAGE_NAMES.iter().find(|(_, d, _)| *d == prefix).map_or("run", |(_, _, stage)| stage)
 }
 
 /// The recorder of a replay: compares each pushed record with the log's next message.
@@ -62,6 +74,14 @@ struct Comparer<'a> {
     complete: bool,
     divergence: Option<Divergence>,
     digests_matched: Vec<String>,
+}
+
+impl<'a> Comparer<'a> {
+    /// Compares against `expected` (a selection of `log`'s messages, in file order).
+    fn new(expected: Vec<&'a Logged>, level: Level, log: &RunLog) -> Comparer<'a> {
+        let complete = log.truncated.is_none();
+        Comparer { expected, level, next: 0, per_topic: Default::default(), complete, divergence: None, digests_matched: Vec::new() }
+    }
 }
 
 impl Recorder for Comparer<'_> {
@@ -145,29 +165,9 @@ pub fn replay(log: &RunLog, progress: &dyn Progress) -> Result<ReplayReport> {
         )));
     }
     let expected: Vec<&Logged> = log.sequence.iter().filter(|m| m.topic != SUMMARY_TOPIC).collect();
-    let mut comparer = Comparer {
-        expected,
-        level,
-        next: 0,
-        per_topic: Default::default(),
-        complete: log.truncated.is_none(),
-        divergence: None,
-        digests_matched: Vec::new(),
-    };
+    let mut comparer = Comparer::new(expected, level, log);
     crate::run_scenario(&scenario, &mut comparer, progress);
     Ok(finish(comparer, log))
-}
-
-/// The stage a `/digest` record's `stage` field belongs to (`learn/robust` → learn).
-fn digest_stage(name: &str) -> &'static str {
-    match name.split('/').next().unwrap_or_default() {
-        "learn" => "learn",
-        "policy" => "policies",
-        "jtable" => "jtables",
-        "tree" => "plan",
-        "eval" => "eval",
-        _ => "run",
-    }
 }
 
 /// Replays one stage from its logged inputs: the policies, J tables and trees the log holds
@@ -196,15 +196,7 @@ pub fn replay_stage(log: &RunLog, stage: crate::pipeline::Stage, progress: &dyn 
             }
         })
         .collect();
-    let mut comparer = Comparer {
-        expected,
-        level,
-        next: 0,
-        per_topic: Default::default(),
-        complete: log.truncated.is_none(),
-        divergence: None,
-        digests_matched: Vec::new(),
-    };
+    let mut comparer = Comparer::new(expected, level, log);
     crate::model::with_model(&scenario, StageJob { log, scenario: &scenario, stage, rec: &mut comparer, progress })?;
     Ok(finish(comparer, log))
 }
