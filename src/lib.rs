@@ -48,5 +48,16 @@ pub fn run_scenario(
     rec: &mut (dyn record::Recorder + Send),
     progress: &dyn pipeline::Progress,
 ) -> pipeline::RunOutput {
-    model::with_model(scenario, pipeline::RunJob { scenario, rec, progress })
+    model::with_model(scenario, pipeline::RunJob { scenario, upstream: None, rec, progress })
+}
+
+/// Runs a scenario's trees and evaluation on policies and J tables an earlier run produced
+/// (see [`audit::upstream`]); the digests equal those of a full run of the same scenario.
+pub fn run_scenario_reusing(
+    scenario: &Scenario,
+    upstream: pipeline::Upstream,
+    rec: &mut (dyn record::Recorder + Send),
+    progress: &dyn pipeline::Progress,
+) -> pipeline::RunOutput {
+    model::with_model(scenario, pipeline::RunJob { scenario, upstream: Some(upstream), rec, progress })
 }

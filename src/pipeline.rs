@@ -113,6 +113,50 @@ pub fn run<M: Model>(model: &M, scenario: &Scenario, rec: &mut (dyn Recorder + S
     out
 }
 
+/// The outputs of the stages before the trees, taken from an earlier run of the same upstream
+/// scenario (`tenon run --reuse`): its policies and J tables, and the records those stages
+/// logged (learning records, policies, J-table rows, their digests) with the level each was
+/// logged at, in the order they were logged.
+pub struct Upstream {
+    pub policies: BTreeMap<String, Policy>,
+    pub jtables: BTreeMap<String, JTable>,
+    pub records: Vec<(String, crate::record::Level, serde_json::Value)>,
+}
+
+/// Runs the trees and the evaluation of `scenario` on top of `upstream`. The upstream records
+/// are logged again as they were, so the file reads like a run that learned them itself, and
+/// because every stage is a pure function of its inputs the digests equal those of a full run.
+pub fn run_reusing<M: Model>(
+    model: &M,
+    scenario: &Scenario,
+    upstream: Upstream,
+    rec: &mut (dyn Recorder + Send),
+    progress: &dyn Progress,
+) -> RunOutput {
+    let mut out = RunOutput::empty(scenario);
+    let digest = out.scenario_digest.clone();
+    note_digest(rec, &mut out, "scenario", digest);
+    for (topic, level, value) in upstream.records {
+        if topic == "/digest" {
+            let (stage, digest) = (value["stage"].as_str().unwrap_or_default(), value["blake3"].as_str().unwrap_or_default());
+            out.digests.insert(stage.to_string(), digest.to_string());
+        }
+        if rec.wants(level) {
+            rec.push(&topic, Record::Json(value));
+        }
+    }
+    out.policies = upstream.policies;
+    out.jtables = upstream.jtables;
+    rec.boundary();
+    for stage in [Stage::Plan, Stage::Eval] {
+        run_stage(model, scenario, stage, &mut out, rec, progress);
+    }
+    let run_digest = codec::digest(&out.digests);
+    note_digest(rec, &mut out, "run", run_digest);
+    rec.boundary();
+    out
+}
+
 /// Runs one stage, reading what earlier stages left in `out` and adding its own results.
 pub fn run_stage<M: Model>(
     model: &M,
@@ -437,9 +481,11 @@ fn log_nodes(rec: &mut impl Recorder, name: &str, tree: &Tree) {
     }
 }
 
-/// Runs a whole scenario with whichever model it names.
+/// Runs a whole scenario with whichever model it names, or only its trees and evaluation on top
+/// of an earlier run's upstream.
 pub struct RunJob<'a> {
     pub scenario: &'a Scenario,
+    pub upstream: Option<Upstream>,
     pub rec: &'a mut (dyn Recorder + Send),
     pub progress: &'a dyn Progress,
 }
@@ -447,6 +493,9 @@ pub struct RunJob<'a> {
 impl WithModel for RunJob<'_> {
     type Output = RunOutput;
     fn call<M: Model>(self, model: &M) -> RunOutput {
-        run(model, self.scenario, self.rec, self.progress)
+        match self.upstream {
+            None => run(model, self.scenario, self.rec, self.progress),
+            Some(upstream) => run_reusing(model, self.scenario, upstream, self.rec, self.progress),
+        }
     }
 }

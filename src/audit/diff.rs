@@ -168,7 +168,7 @@ fn flatten(prefix: &str, v: &toml::Value, out: &mut BTreeMap<String, String>) {
     }
 }
 
-fn scenario_changes(a: &Scenario, b: &Scenario) -> Vec<KeyChange> {
+pub(crate) fn scenario_changes(a: &Scenario, b: &Scenario) -> Vec<KeyChange> {
     let table = |s: &Scenario| {
         let mut m = BTreeMap::new();
         if let Ok(v) = s.to_toml().parse::<toml::Table>() {

@@ -5,7 +5,7 @@
 
 use super::first_difference::first_difference;
 use crate::error::{Error, Result};
-use crate::log::{Logged, RunLog, SUMMARY_TOPIC};
+use crate::log::{Logged, REUSED_FROM, RunLog, SUMMARY_TOPIC};
 use crate::pipeline::Progress;
 use crate::record::{Level, Record, Recorder};
 use serde_json::Value;
@@ -60,7 +60,7 @@ pub fn stage_of(topic: &str) -> &'static str {
 }
 
 /// The stage a `/digest` record's `stage` field belongs to (`learn/robust` → learn).
-fn digest_stage(name: &str) -> &'static str {
+pub(super) fn digest_stage(name: &str) -> &'static str {
     let prefix = name.split('/').next().unwrap_or_default();
     STAGE_NAMES.iter().find(|(_, d, _)| *d == prefix).map_or("run", |(_, _, stage)| stage)
 }
@@ -166,7 +166,14 @@ pub fn replay(log: &RunLog, progress: &dyn Progress) -> Result<ReplayReport> {
     }
     let expected: Vec<&Logged> = log.sequence.iter().filter(|m| m.topic != SUMMARY_TOPIC).collect();
     let mut comparer = Comparer::new(expected, level, log);
-    crate::run_scenario(&scenario, &mut comparer, progress);
+    if log.metadata.contains_key(REUSED_FROM) {
+        // A run made with `--reuse` holds its upstream records: replay its trees and
+        // evaluation on them, as it was made.
+        let upstream = super::upstream(log, "(the run itself)", &scenario)?;
+        crate::run_scenario_reusing(&scenario, upstream, &mut comparer, progress);
+    } else {
+        crate::run_scenario(&scenario, &mut comparer, progress);
+    }
     Ok(finish(comparer, log))
 }
 
@@ -217,17 +224,10 @@ impl crate::model::WithModel for StageJob<'_, '_> {
         let before = Stage::ALL.iter().position(|s| *s == self.stage).expect("a stage");
         let needs = |s: Stage| Stage::ALL[..before].contains(&s);
         if needs(Stage::Policies) {
-            for topic in self.log.topics.keys().filter_map(|t| t.strip_prefix("/policy/")) {
-                out.policies.insert(topic.to_string(), self.log.policy(topic)?);
-            }
+            out.policies = super::logged_policies(self.log)?;
         }
         if needs(Stage::Jtables) {
-            let fallback = f64::from(self.scenario.jtables.step_cap) * self.scenario.costs.step;
-            for topic in self.log.topics.keys().filter_map(|t| t.strip_prefix("/jtable/")) {
-                let mut table = self.log.jtable(topic)?;
-                table.fallback = fallback;
-                out.jtables.insert(topic.to_string(), table);
-            }
+            out.jtables = super::logged_jtables(self.log, self.scenario)?;
         }
         if needs(Stage::Plan) {
             for name in self.scenario.trees.keys() {

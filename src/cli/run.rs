@@ -2,7 +2,7 @@
 
 use super::progress::Bars;
 use crate::error::{Error, Result};
-use crate::log::{McapRecorder, NullRecorder, RunMetadata};
+use crate::log::{McapRecorder, NullRecorder, RunMetadata, read_run};
 use crate::record::{Level, Recorder};
 use crate::report::{table_rows, table1, timings_md, write_run_dir};
 use crate::scenario::declared_profiles;
@@ -25,6 +25,11 @@ pub struct RunArgs {
     /// How much goes into run.mcap: full, episodes, summary, or off (no file).
     #[arg(long, default_value = "episodes")]
     log: String,
+    /// Take the policies and J tables from this earlier run (a run directory or run.mcap) and run
+    /// only the trees and the evaluation; the scenario may differ from that run's only in
+    /// [trees], [replanners] and [evaluation]. Digests equal those of a full run.
+    #[arg(long)]
+    reuse: Option<PathBuf>,
     /// Test hook: after every log flush, append the number of messages on disk to this file.
     #[arg(long, hide = true)]
     flush_trace: Option<PathBuf>,
@@ -42,6 +47,16 @@ pub fn run(args: RunArgs) -> Result<()> {
         "summary" => Some(Level::Summary),
         other => return Err(Error::Usage(format!("--log: expected full, episodes, summary or off, found `{other}`"))),
     };
+    let reused = match &args.reuse {
+        Some(path) => {
+            let file = if path.is_dir() { path.join("run.mcap") } else { path.clone() };
+            let log = read_run(&file)?;
+            let upstream = crate::audit::upstream(&log, &file.display().to_string(), &scenario)?;
+            let digest = log.messages("/digest").iter().find(|d| d["stage"] == "run").and_then(|d| d["blake3"].as_str()).unwrap_or("?");
+            Some((upstream, format!("{} (run digest {digest})", file.display())))
+        }
+        None => None,
+    };
     let dir = args.out.unwrap_or_else(|| PathBuf::from(format!("runs/{}-{}-{}", scenario.name, profile_name, scenario.seed)));
     std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
     let threads = args.threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
@@ -58,6 +73,7 @@ pub fn run(args: RunArgs) -> Result<()> {
                 seed: scenario.seed,
                 profile: profile_name.clone(),
                 level,
+                reused_from: reused.as_ref().map(|(_, source)| source.clone()),
             };
             let mut recorder = McapRecorder::create(&mcap_path, &meta)?;
             if let Some(trace) = &args.flush_trace {
@@ -77,7 +93,10 @@ pub fn run(args: RunArgs) -> Result<()> {
             Some(m) => m,
             None => &mut NullRecorder,
         };
-        crate::run_scenario(&scenario, rec, &bars)
+        match reused {
+            Some((upstream, _)) => crate::run_scenario_reusing(&scenario, upstream, rec, &bars),
+            None => crate::run_scenario(&scenario, rec, &bars),
+        }
     });
     if let Some(m) = mcap {
         m.finish()?;
@@ -93,7 +112,11 @@ pub fn run(args: RunArgs) -> Result<()> {
     });
     write_run_dir(&dir, &scenario, &out, threads)?;
     super::render::run_figure1(&scenario, &out, &dir)?;
-    println!("{} ({} profile, seed {}) -> {}\n", scenario.name, profile_name, scenario.seed, dir.display());
+    println!("{} ({} profile, seed {}) -> {}", scenario.name, profile_name, scenario.seed, dir.display());
+    if let Some(source) = &args.reuse {
+        println!("policies and J tables reused from {} (learn and J-table stages not run)", source.display());
+    }
+    println!();
     println!("{}", table1(&scenario, &table_rows(&scenario, &out)));
     println!("{}", timings_md(&out.timings, threads));
     println!("run digest {}", out.digests["run"]);

@@ -17,7 +17,12 @@ pub struct RunMetadata {
     pub seed: u64,
     pub profile: String,
     pub level: Level,
+    /// For `tenon run --reuse`: the run whose policies and J tables this one took.
+    pub reused_from: Option<String>,
 }
+
+/// Metadata key naming the run a `--reuse` run took its policies and J tables from.
+pub const REUSED_FROM: &str = "reused_from";
 
 /// Topic of the closing record with tenon's own per-channel counts.
 pub const SUMMARY_TOPIC: &str = "/run/summary";
@@ -59,6 +64,9 @@ impl McapRecorder {
         fields.insert("seed".to_string(), meta.seed.to_string());
         fields.insert("profile".to_string(), meta.profile.clone());
         fields.insert("level".to_string(), format!("{:?}", meta.level).to_lowercase());
+        if let Some(source) = &meta.reused_from {
+            fields.insert(REUSED_FROM.to_string(), source.clone());
+        }
         fields.insert("format_version".to_string(), crate::codec::FORMAT_VERSION.to_string());
         fields.insert("tenon_version".to_string(), env!("CARGO_PKG_VERSION").to_string());
         fields.insert("rustc".to_string(), env!("TENON_RUSTC").to_string());

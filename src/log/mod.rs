@@ -8,7 +8,7 @@ mod scan;
 mod schemas;
 
 pub use mcap_read::{Logged, RunLog, read_run, read_run_bytes, read_run_partial};
-pub use mcap_sink::{McapRecorder, NullRecorder, RunMetadata, SUMMARY_TOPIC};
+pub use mcap_sink::{McapRecorder, NullRecorder, REUSED_FROM, RunMetadata, SUMMARY_TOPIC};
 pub use recover::{Recovered, recover};
 pub use scan::{End, Item, MAGIC, Scan, ScanError, scan};
 pub use schemas::schema_for;

@@ -165,3 +165,60 @@ fn diff_says_identical_or_what_moved() {
     assert_eq!(untouched["root_visits"][0], untouched["root_visits"][1]);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn reuse_runs_only_trees_and_evaluation_with_the_digests_of_a_full_run() {
+    let dir = temp("reuse");
+    let tiger = root().join("scenarios/tiger.toml");
+    let (a, b, c, d) = (dir.join("a"), dir.join("b"), dir.join("c"), dir.join("d"));
+    run(&tiger, &a, "episodes");
+    let digests = |run: &Path| std::fs::read_to_string(run.join("digests.json")).unwrap();
+
+    // Same scenario on a's policies and J tables: record for record the same run.
+    let (code, out, err) =
+        tenon(&["run", tiger.to_str().unwrap(), "--profile", "ci", "--out", b.to_str().unwrap(), "--reuse", a.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("policies and J tables reused from"), "{out}");
+    assert_eq!(digests(&a), digests(&b));
+    let (code, out, _) = tenon(&["diff", a.to_str().unwrap(), b.to_str().unwrap()]);
+    assert_eq!((code, out.as_str()), (0, "identical: same scenario, same digest for every stage, same records\n"));
+    let (code, out, _) = tenon(&["replay", b.to_str().unwrap()]);
+    assert!(code == 0 && out.contains("bit-exact"), "{out}");
+    let timings = std::fs::read_to_string(b.join("timings.md")).unwrap();
+    assert!(!timings.contains("| learn |") && timings.contains("| plan |"), "{timings}");
+
+    // A search setting changed: the same digests as a full run of the changed scenario.
+    let text = std::fs::read_to_string(&tiger).unwrap();
+    let fewer = dir.join("fewer.toml");
+    std::fs::write(&fewer, text.replace("trees.tree-d3.simulations = 100000", "trees.tree-d3.simulations = 30000")).unwrap();
+    run(&fewer, &c, "summary");
+    let (code, _, err) = tenon(&[
+        "run",
+        fewer.to_str().unwrap(),
+        "--profile",
+        "ci",
+        "--log",
+        "summary",
+        "--out",
+        d.to_str().unwrap(),
+        "--reuse",
+        a.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(digests(&c), digests(&d));
+    assert_ne!(digests(&a), digests(&d));
+
+    // Anything upstream of the trees changed: refused, naming the key, and no run directory.
+    let learner = dir.join("learner.toml");
+    std::fs::write(&learner, text.replace("learners.robust.episodes = 5000", "learners.robust.episodes = 4000")).unwrap();
+    let e = dir.join("e");
+    let (code, _, err) =
+        tenon(&["run", learner.to_str().unwrap(), "--profile", "ci", "--out", e.to_str().unwrap(), "--reuse", a.to_str().unwrap()]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("learners.robust.episodes 5000 -> 4000") && err.contains("only [trees], [replanners] and [evaluation] may differ"),
+        "{err}"
+    );
+    assert!(!e.exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -1,0 +1,88 @@
+//! What an earlier run can lend a new one: its policies and J tables, when everything upstream of
+//! the trees is the same (`tenon run --reuse`), so that search settings and evaluation can be
+//! varied without re-learning. Replay of a single stage reads its inputs the same way.
+
+use super::diff::scenario_changes;
+use super::replay::stage_of;
+use crate::error::{Error, Result};
+use crate::learn::{JTable, Policy};
+use crate::log::RunLog;
+use crate::pipeline::Upstream;
+use crate::record::Level;
+use crate::scenario::Scenario;
+use std::collections::BTreeMap;
+
+/// Scenario sections the trees and the evaluation do not feed back into: a reusing run may
+/// change these and nothing else. (`name` only labels the run.)
+const DOWNSTREAM_KEYS: [&str; 4] = ["name", "trees", "replanners", "evaluation"];
+
+/// The logged policies, by name.
+pub fn logged_policies(log: &RunLog) -> Result<BTreeMap<String, Policy>> {
+    let mut policies = BTreeMap::new();
+    for name in log.topics.keys().filter_map(|t| t.strip_prefix("/policy/")) {
+        policies.insert(name.to_string(), log.policy(name)?);
+    }
+    Ok(policies)
+}
+
+/// The logged J tables, by policy, with `scenario`'s cap fallback for states no cell visited.
+pub fn logged_jtables(log: &RunLog, scenario: &Scenario) -> Result<BTreeMap<String, JTable>> {
+    let fallback = f64::from(scenario.jtables.step_cap) * scenario.costs.step;
+    let mut tables = BTreeMap::new();
+    for name in log.topics.keys().filter_map(|t| t.strip_prefix("/jtable/")) {
+        let mut table = log.jtable(name)?;
+        table.fallback = fallback;
+        tables.insert(name.to_string(), table);
+    }
+    Ok(tables)
+}
+
+/// The log level a record of `topic` was written at (the pipeline's own rule for each channel).
+fn level_of(topic: &str) -> Level {
+    if topic.ends_with("/transition") {
+        Level::Full
+    } else if topic.ends_with("/episode") || topic.ends_with("/simulation") {
+        Level::Episodes
+    } else {
+        Level::Summary
+    }
+}
+
+/// The upstream of `log` for `scenario`, refused (naming the keys) if `scenario` differs from
+/// the logged one anywhere but in its trees, replanners and evaluation, or if the log lacks a
+/// policy or J table the scenario's policy sets need.
+pub fn upstream(log: &RunLog, file: &str, scenario: &Scenario) -> Result<Upstream> {
+    if let Some((offset, reason)) = &log.truncated {
+        return Err(Error::Usage(format!("--reuse {file}: the file is partial (stops at byte {offset}: {reason}); reuse a finished run")));
+    }
+    let logged = log.scenario()?;
+    let upstream_changes: Vec<String> = scenario_changes(&logged, scenario)
+        .into_iter()
+        .filter(|c| !DOWNSTREAM_KEYS.contains(&c.key.split('.').next().unwrap_or_default()))
+        .map(|c| format!("{} {} -> {}", c.key, c.a.as_deref().unwrap_or("(none)"), c.b.as_deref().unwrap_or("(none)")))
+        .collect();
+    if !upstream_changes.is_empty() {
+        return Err(Error::Usage(format!(
+            "--reuse {file}: the scenario differs from that run's upstream of the trees ({}); only [trees], [replanners] and [evaluation] may differ",
+            upstream_changes.join("; ")
+        )));
+    }
+    let policies = logged_policies(log)?;
+    let jtables = logged_jtables(log, scenario)?;
+    for name in scenario.policy_sets.values().flatten() {
+        if !jtables.contains_key(name) {
+            return Err(Error::Usage(format!("--reuse {file}: the run has no J table for `{name}` (it was cut before the J tables?)")));
+        }
+    }
+    let is_upstream = |stage: &str| matches!(stage, "learn" | "policies" | "jtables");
+    let records = log
+        .sequence
+        .iter()
+        .filter(|m| match m.topic.as_str() {
+            "/digest" => is_upstream(super::replay::digest_stage(m.value["stage"].as_str().unwrap_or_default())),
+            topic => is_upstream(stage_of(topic)),
+        })
+        .map(|m| (m.topic.clone(), level_of(&m.topic), m.value.clone()))
+        .collect();
+    Ok(Upstream { policies, jtables, records })
+}
