@@ -92,6 +92,9 @@ pub fn table1(scenario: &Scenario, rows: &[TableRow]) -> String {
             );
         }
     }
+    if let Some(targets) = super::shape::shape_targets(rows) {
+        md.push_str(&targets);
+    }
     md
 }
 
