@@ -101,16 +101,7 @@ impl RunOutput {
 
 /// Runs every stage of `scenario` on `model`, logging to `rec` (a `NullRecorder` keeps nothing).
 pub fn run<M: Model>(model: &M, scenario: &Scenario, rec: &mut (dyn Recorder + Send), progress: &dyn Progress) -> RunOutput {
-    let mut out = RunOutput::empty(scenario);
-    let digest = out.scenario_digest.clone();
-    note_digest(rec, &mut out, "scenario", digest);
-    for stage in Stage::ALL {
-        run_stage(model, scenario, stage, &mut out, rec, progress);
-    }
-    let run_digest = codec::digest(&out.digests);
-    note_digest(rec, &mut out, "run", run_digest);
-    rec.boundary();
-    out
+    run_with(model, scenario, None, rec, progress)
 }
 
 /// The outputs of the stages before the trees, taken from an earlier run of the same upstream
@@ -120,36 +111,42 @@ pub fn run<M: Model>(model: &M, scenario: &Scenario, rec: &mut (dyn Recorder + S
 pub struct Upstream {
     pub policies: BTreeMap<String, Policy>,
     pub jtables: BTreeMap<String, JTable>,
+    /// The upstream stages' digests (also among `records`, on `/digest`).
+    pub digests: BTreeMap<String, String>,
     pub records: Vec<(String, crate::record::Level, serde_json::Value)>,
 }
 
-/// Runs the trees and the evaluation of `scenario` on top of `upstream`. The upstream records
-/// are logged again as they were, so the file reads like a run that learned them itself, and
-/// because every stage is a pure function of its inputs the digests equal those of a full run.
-pub fn run_reusing<M: Model>(
+/// Runs `scenario`: every stage, or — on top of `upstream` — only the trees and the evaluation.
+/// The upstream records are logged again as they were, so the file reads like a run that learned
+/// them itself, and because every stage is a pure function of its inputs the digests equal those
+/// of a full run.
+pub fn run_with<M: Model>(
     model: &M,
     scenario: &Scenario,
-    upstream: Upstream,
+    upstream: Option<Upstream>,
     rec: &mut (dyn Recorder + Send),
     progress: &dyn Progress,
 ) -> RunOutput {
     let mut out = RunOutput::empty(scenario);
     let digest = out.scenario_digest.clone();
     note_digest(rec, &mut out, "scenario", digest);
-    for (topic, level, value) in upstream.records {
-        if topic == "/digest" {
-            let (stage, digest) = (value["stage"].as_str().unwrap_or_default(), value["blake3"].as_str().unwrap_or_default());
-            out.digests.insert(stage.to_string(), digest.to_string());
+    let stages: &[Stage] = match upstream {
+        None => &Stage::ALL,
+        Some(upstream) => {
+            for (topic, level, value) in upstream.records {
+                if rec.wants(level) {
+                    rec.push(&topic, Record::Json(value));
+                }
+            }
+            rec.boundary();
+            out.digests.extend(upstream.digests);
+            out.policies = upstream.policies;
+            out.jtables = upstream.jtables;
+            &[Stage::Plan, Stage::Eval]
         }
-        if rec.wants(level) {
-            rec.push(&topic, Record::Json(value));
-        }
-    }
-    out.policies = upstream.policies;
-    out.jtables = upstream.jtables;
-    rec.boundary();
-    for stage in [Stage::Plan, Stage::Eval] {
-        run_stage(model, scenario, stage, &mut out, rec, progress);
+    };
+    for stage in stages {
+        run_stage(model, scenario, *stage, &mut out, rec, progress);
     }
     let run_digest = codec::digest(&out.digests);
     note_digest(rec, &mut out, "run", run_digest);
@@ -493,9 +490,6 @@ pub struct RunJob<'a> {
 impl WithModel for RunJob<'_> {
     type Output = RunOutput;
     fn call<M: Model>(self, model: &M) -> RunOutput {
-        match self.upstream {
-            None => run(model, self.scenario, self.rec, self.progress),
-            Some(upstream) => run_reusing(model, self.scenario, upstream, self.rec, self.progress),
-        }
+        run_with(model, self.scenario, self.upstream, self.rec, self.progress)
     }
 }

@@ -186,12 +186,8 @@ pub(crate) fn scenario_changes(a: &Scenario, b: &Scenario) -> Vec<KeyChange> {
         .collect()
 }
 
-fn digests(log: &RunLog) -> BTreeMap<String, String> {
-    log.messages("/digest").iter().filter_map(|d| Some((d["stage"].as_str()?.to_string(), d["blake3"].as_str()?.to_string()))).collect()
-}
-
 fn digest_rows(a: &RunLog, b: &RunLog) -> Vec<DigestRow> {
-    let (da, db) = (digests(a), digests(b));
+    let (da, db) = (a.digests(), b.digests());
     let mut stages: Vec<&String> = da.keys().chain(db.keys()).collect();
     stages.sort();
     stages.dedup();

@@ -6,9 +6,8 @@ use super::diff::scenario_changes;
 use super::replay::stage_of;
 use crate::error::{Error, Result};
 use crate::learn::{JTable, Policy};
-use crate::log::RunLog;
+use crate::log::{RunLog, level_for};
 use crate::pipeline::Upstream;
-use crate::record::Level;
 use crate::scenario::Scenario;
 use std::collections::BTreeMap;
 
@@ -35,17 +34,6 @@ pub fn logged_jtables(log: &RunLog, scenario: &Scenario) -> Result<BTreeMap<Stri
         tables.insert(name.to_string(), table);
     }
     Ok(tables)
-}
-
-/// The log level a record of `topic` was written at (the pipeline's own rule for each channel).
-fn level_of(topic: &str) -> Level {
-    if topic.ends_with("/transition") {
-        Level::Full
-    } else if topic.ends_with("/episode") || topic.ends_with("/simulation") {
-        Level::Episodes
-    } else {
-        Level::Summary
-    }
 }
 
 /// The upstream of `log` for `scenario`, refused (naming the keys) if `scenario` differs from
@@ -82,7 +70,8 @@ pub fn upstream(log: &RunLog, file: &str, scenario: &Scenario) -> Result<Upstrea
             "/digest" => is_upstream(super::replay::digest_stage(m.value["stage"].as_str().unwrap_or_default())),
             topic => is_upstream(stage_of(topic)),
         })
-        .map(|m| (m.topic.clone(), level_of(&m.topic), m.value.clone()))
+        .map(|m| (m.topic.clone(), level_for(&m.topic), m.value.clone()))
         .collect();
-    Ok(Upstream { policies, jtables, records })
+    let digests = log.digests().into_iter().filter(|(stage, _)| is_upstream(super::replay::digest_stage(stage))).collect();
+    Ok(Upstream { policies, jtables, digests, records })
 }

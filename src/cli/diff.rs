@@ -20,8 +20,7 @@ pub struct DiffArgs {
 }
 
 pub fn diff(args: DiffArgs) -> Result<()> {
-    let file = |p: &PathBuf| if p.is_dir() { p.join("run.mcap") } else { p.clone() };
-    let (a, b) = (read_run(&file(&args.a))?, read_run(&file(&args.b))?);
+    let (a, b) = (read_run(&super::run_mcap(&args.a))?, read_run(&super::run_mcap(&args.b))?);
     let d = diff_runs(&a, &b)?;
     match args.format {
         Format::Json => {

@@ -73,6 +73,11 @@ pub fn main() -> ExitCode {
     }
 }
 
+/// The run file a RUN argument names: a run directory means its `run.mcap`.
+fn run_mcap(path: &std::path::Path) -> std::path::PathBuf {
+    if path.is_dir() { path.join("run.mcap") } else { path.to_path_buf() }
+}
+
 /// The text of the named scenario file, or of the embedded default.
 fn scenario_text(path: Option<&std::path::Path>) -> crate::Result<String> {
     match path {

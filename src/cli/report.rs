@@ -13,7 +13,7 @@ pub struct ReportArgs {
 }
 
 pub fn report(args: ReportArgs) -> Result<()> {
-    let file = if args.run.is_dir() { args.run.join("run.mcap") } else { args.run.clone() };
+    let file = super::run_mcap(&args.run);
     let log = read_run(&file)?;
     let scenario = log.scenario()?;
     let mut policies = std::collections::BTreeMap::new();

@@ -49,10 +49,10 @@ pub fn run(args: RunArgs) -> Result<()> {
     };
     let reused = match &args.reuse {
         Some(path) => {
-            let file = if path.is_dir() { path.join("run.mcap") } else { path.clone() };
+            let file = super::run_mcap(path);
             let log = read_run(&file)?;
             let upstream = crate::audit::upstream(&log, &file.display().to_string(), &scenario)?;
-            let digest = log.messages("/digest").iter().find(|d| d["stage"] == "run").and_then(|d| d["blake3"].as_str()).unwrap_or("?");
+            let digest = log.digests().remove("run").unwrap_or_else(|| "?".into());
             Some((upstream, format!("{} (run digest {digest})", file.display())))
         }
         None => None,

@@ -46,7 +46,7 @@ pub struct TreeArgs {
 }
 
 pub fn tree(args: TreeArgs) -> Result<()> {
-    let file = if args.run.is_dir() { args.run.join("run.mcap") } else { args.run.clone() };
+    let file = super::run_mcap(&args.run);
     // A killed run's trees are usable as soon as their stage finished.
     let log = read_run_partial(&file)?;
     if let Some((offset, reason)) = &log.truncated {

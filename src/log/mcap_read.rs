@@ -32,6 +32,14 @@ impl RunLog {
     pub fn messages(&self, topic: &str) -> &[serde_json::Value] {
         self.topics.get(topic).map_or(&[], Vec::as_slice)
     }
+
+    /// Stage name → blake3 from the `/digest` records (`run` only in a finished run).
+    pub fn digests(&self) -> BTreeMap<String, String> {
+        self.messages("/digest")
+            .iter()
+            .filter_map(|d| Some((d["stage"].as_str()?.to_string(), d["blake3"].as_str()?.to_string())))
+            .collect()
+    }
 }
 
 fn bad(file: &Path, offset: u64, expected: &str, found: impl std::fmt::Display) -> Error {

@@ -11,4 +11,4 @@ pub use mcap_read::{Logged, RunLog, read_run, read_run_bytes, read_run_partial};
 pub use mcap_sink::{McapRecorder, NullRecorder, REUSED_FROM, RunMetadata, SUMMARY_TOPIC};
 pub use recover::{Recovered, recover};
 pub use scan::{End, Item, MAGIC, Scan, ScanError, scan};
-pub use schemas::schema_for;
+pub use schemas::{level_for, schema_for};

@@ -1,4 +1,17 @@
-//! JSON Schemas of the record channels, chosen by the topic's shape.
+//! JSON Schemas and log levels of the record channels, chosen by the topic's shape.
+
+use crate::record::Level;
+
+/// The log level a channel's records are written at: transitions only in `full`, episodes and
+/// simulations from `episodes` up, everything else (policies, J tables, nodes, tallies, digests)
+/// at every level.
+pub fn level_for(topic: &str) -> Level {
+    match topic.rsplit('/').next().unwrap_or_default() {
+        "transition" => Level::Full,
+        "episode" | "simulation" => Level::Episodes,
+        _ => Level::Summary,
+    }
+}
 
 /// (schema name, JSON Schema text) for a topic.
 pub fn schema_for(topic: &str) -> (&'static str, &'static str) {
