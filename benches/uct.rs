@@ -7,7 +7,7 @@ use tenon::grid::ThetaGrid;
 use tenon::learn::{JTable, JTableInput, Policy, estimate_jtable, fixed_policy};
 use tenon::model::{Chain, Model, Tiger};
 use tenon::plan::{SearchInput, search};
-use tenon::record::Buffer;
+use tenon::record::NullRecorder;
 use tenon::rng::Stream;
 use tenon::scenario::{ModelSpec, Scenario};
 
@@ -63,7 +63,7 @@ fn bench_tree<M: Model>(c: &mut Criterion, label: &str, model: &M, s: &Scenario,
                 seed: s.seed,
                 tick: &|_| {},
             };
-            search(&input, &mut Buffer::new(None))
+            search(&input, &mut NullRecorder)
         })
     });
     group.finish();

@@ -1,7 +1,7 @@
 //! Discretisation: θ → cell (with the prior's mass per cell), continuous state → discrete index.
 
 use crate::rng::Stream;
-use crate::scenario::{Prior, StateGridSpec};
+use crate::scenario::{Prior, StateGridSpec, ThetaSpec};
 use serde::{Deserialize, Serialize};
 
 /// Cells of θ: cell i is [edges[i], edges[i+1]).
@@ -32,6 +32,11 @@ impl ThetaGrid {
             }
         }
         ThetaGrid { edges: edges.to_vec(), mass }
+    }
+
+    /// The scenario's θ grid with b0's mass: built once per run and handed to every stage.
+    pub fn of(theta: &ThetaSpec) -> ThetaGrid {
+        ThetaGrid::new(&theta.grid.edges, &theta.prior)
     }
 
     pub fn cells(&self) -> usize {

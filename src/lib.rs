@@ -9,7 +9,7 @@
 //!
 //! ```no_run
 //! let scenario = tenon::load_scenario(std::path::Path::new("scenarios/tiger.toml"), Some("ci")).unwrap();
-//! let output = tenon::run_scenario(&scenario, &mut tenon::log::NullRecorder, &tenon::pipeline::Quiet);
+//! let output = tenon::run_scenario(&scenario, &mut tenon::record::NullRecorder, &tenon::pipeline::Quiet);
 //! println!("{}", output.digests["run"]);
 //! ```
 

@@ -9,7 +9,8 @@ use crate::grid::ThetaGrid;
 use crate::log::RunLog;
 use crate::model::{Model, WithModel, outcome_label};
 use crate::plan::{ROOT, Tree, best_policy, posterior};
-use crate::scenario::{LeafSpec, Scenario};
+use crate::record::Kind;
+use crate::scenario::Scenario;
 use serde::Serialize;
 use serde_json::Value;
 use std::collections::BTreeMap;
@@ -197,22 +198,22 @@ fn digest_rows(a: &RunLog, b: &RunLog) -> Vec<DigestRow> {
 /// The first transition record (in file order over all transition channels) that differs;
 /// episodes when either run logged no transitions.
 fn first_divergent(a: &RunLog, b: &RunLog) -> Option<FirstDivergent> {
-    let has = |log: &RunLog, suffix: &str| log.sequence.iter().any(|m| m.topic.ends_with(suffix));
-    let kind = if has(a, "/transition") && has(b, "/transition") { "transition" } else { "episode" };
-    let suffix = format!("/{kind}");
-    let (xa, xb) = (pick(a, &suffix), pick(b, &suffix));
+    let has = |log: &RunLog, kind: Kind| log.sequence.iter().any(|m| m.topic.kind == kind);
+    let kind = if has(a, Kind::Transition) && has(b, Kind::Transition) { Kind::Transition } else { Kind::Episode };
+    let (xa, xb) = (pick(a, kind), pick(b, kind));
+    let kind_name = if kind == Kind::Transition { "transition" } else { "episode" };
     for (i, (p, q)) in xa.iter().zip(&xb).enumerate() {
         let found = if p.topic != q.topic {
-            Some(("(channel)".to_string(), Value::String(p.topic.clone()), Value::String(q.topic.clone())))
+            Some(("(channel)".to_string(), Value::String(p.topic.path()), Value::String(q.topic.path())))
         } else {
             first_difference(&p.value, &q.value)
         };
         if let Some((field, va, vb)) = found {
             return Some(FirstDivergent {
-                kind: kind.into(),
-                topic: p.topic.clone(),
+                kind: kind_name.into(),
+                topic: p.topic.path(),
                 index: i,
-                episode: p.value["episode"].clone(),
+                episode: p.value.get("episode").cloned().unwrap_or(Value::Null),
                 t: p.value.get("t").cloned().unwrap_or(Value::Null),
                 field,
                 a: va,
@@ -221,7 +222,7 @@ fn first_divergent(a: &RunLog, b: &RunLog) -> Option<FirstDivergent> {
         }
     }
     (xa.len() != xb.len()).then(|| FirstDivergent {
-        kind: kind.into(),
+        kind: kind_name.into(),
         topic: String::new(),
         index: xa.len().min(xb.len()),
         episode: Value::Null,
@@ -232,17 +233,13 @@ fn first_divergent(a: &RunLog, b: &RunLog) -> Option<FirstDivergent> {
     })
 }
 
-fn pick<'a>(log: &'a RunLog, suffix: &str) -> Vec<&'a crate::log::Logged> {
-    log.sequence.iter().filter(|m| m.topic.ends_with(suffix)).collect()
+fn pick(log: &RunLog, kind: Kind) -> Vec<&crate::log::Logged> {
+    log.sequence.iter().filter(|m| m.topic.kind == kind).collect()
 }
 
 fn eval_diffs(a: &RunLog, b: &RunLog) -> Vec<EvalDiff> {
     let rows = |log: &RunLog| -> BTreeMap<String, crate::eval::Tally> {
-        log.topics
-            .keys()
-            .filter_map(|t| t.strip_prefix("/eval/").and_then(|r| r.strip_suffix("/summary")))
-            .filter_map(|row| Some((row.to_string(), log.tally(row).ok()?)))
-            .collect()
+        log.names(Kind::Tally).into_iter().filter_map(|row| Some((row.to_string(), log.tally(row).ok()?))).collect()
     };
     let (ra, rb) = (rows(a), rows(b));
     let pct = |n: u32, d: u32| if d == 0 { 0.0 } else { 100.0 * f64::from(n) / f64::from(d) };
@@ -295,16 +292,16 @@ struct Side {
 fn side<M: Model>(model: &M, log: &RunLog, scenario: &Scenario, name: &str) -> Result<Side> {
     let tree = log.tree(scenario, model.num_states(), name)?;
     let spec = &scenario.trees[name];
-    let leaf = match spec.leaf {
-        LeafSpec::Bayes => {
+    let leaf = match spec.rollout() {
+        None => {
             let set = scenario.policy_sets[&spec.policy_set].clone();
             let tables = set.iter().map(|p| log.jtable(p)).collect::<Result<Vec<_>>>()?;
             Some((tables, set))
         }
-        LeafSpec::Rollout { .. } => None,
+        Some(_) => None,
     };
     let by_path = (0..tree.len()).map(|n| (tree.path(n), n)).collect();
-    let prior = ThetaGrid::new(&scenario.theta.grid.edges, &scenario.theta.prior).mass;
+    let prior = ThetaGrid::of(&scenario.theta).mass;
     Ok(Side { tree, by_path, leaf, prior })
 }
 

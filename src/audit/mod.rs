@@ -11,6 +11,6 @@ mod spot;
 
 pub use diff::{RunDiff, diff_runs};
 pub use first_difference::first_difference;
-pub use replay::{Divergence, ReplayReport, replay, replay_stage, stage_of};
+pub use replay::{Divergence, ReplayReport, replay, replay_stage};
 pub use reuse::{logged_jtables, logged_policies, upstream};
 pub use spot::{SpotReport, spot_check};

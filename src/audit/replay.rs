@@ -5,9 +5,9 @@
 
 use super::first_difference::first_difference;
 use crate::error::{Error, Result};
-use crate::log::{Logged, REUSED_FROM, RunLog, SUMMARY_TOPIC};
+use crate::log::{Logged, REUSED_FROM, RunLog};
 use crate::pipeline::Progress;
-use crate::record::{Level, Record, Recorder};
+use crate::record::{Kind, Level, Message, Recorder, Stage, Topic};
 use serde_json::Value;
 
 /// The first record where the replay and the log disagree.
@@ -40,29 +40,19 @@ pub struct ReplayReport {
     pub truncated: Option<(u64, String)>,
 }
 
-/// (topic segment, `/digest` stage prefix, pipeline stage): how log topics and digest names map
-/// to the stages that wrote them.
-const STAGE_NAMES: [(&str, &str, &str); 5] = [
-    ("learn", "learn", "learn"),
-    ("policy", "policy", "policies"),
-    ("jtable", "jtable", "jtables"),
-    ("plan", "tree", "plan"),
-    ("eval", "eval", "eval"),
-];
-
-/// The pipeline stage a topic belongs to.
-pub fn stage_of(topic: &str) -> &'static str {
-    let segment = topic.split('/').nth(1).unwrap_or_default();
-    if segment == "digest" {
-        return "digest";
-    }
-    STAGE_NAMES.iter().find(|(t, _, _)| *t == segment).map_or("run", |(_, _, stage)| stage)
+/// The name of the stage that writes `message` (a digest's stage is the one it digests; the
+/// scenario's and the run's own digests and summary belong to `run`).
+fn stage_name(topic: &Topic, value: &Value) -> &'static str {
+    let stage = match topic.kind {
+        Kind::Digest => value.get("stage").and_then(Value::as_str).and_then(Stage::of_digest),
+        _ => topic.stage,
+    };
+    stage.map_or("run", Stage::name)
 }
 
-/// The stage a `/digest` record's `stage` field belongs to (`learn/robust` → learn).
-pub(super) fn digest_stage(name: &str) -> &'static str {
-    let prefix = name.split('/').next().unwrap_or_default();
-    STAGE_NAMES.iter().find(|(_, d, _)| *d == prefix).map_or("run", |(_, _, stage)| stage)
+/// Whether `logged` was written by `stage`.
+pub(super) fn written_by(logged: &Logged, stage: Stage) -> bool {
+    stage_name(&logged.topic, &logged.value) == stage.name()
 }
 
 /// The recorder of a replay: compares each pushed record with the log's next message.
@@ -70,7 +60,7 @@ struct Comparer<'a> {
     expected: Vec<&'a Logged>,
     level: Level,
     next: usize,
-    per_topic: std::collections::BTreeMap<String, usize>,
+    per_topic: std::collections::BTreeMap<Topic, usize>,
     complete: bool,
     divergence: Option<Divergence>,
     digests_matched: Vec<String>,
@@ -85,29 +75,30 @@ impl<'a> Comparer<'a> {
 }
 
 impl Recorder for Comparer<'_> {
-    fn level(&self) -> Level {
-        self.level
+    fn wants(&self, level: Level) -> bool {
+        level <= self.level
     }
 
-    fn push(&mut self, topic: &str, record: Record) {
+    fn push(&mut self, message: Message) {
         let index = self.next;
         self.next += 1;
+        let topic = &message.topic;
         let topic_index = {
-            let n = self.per_topic.entry(topic.to_string()).or_insert(0);
+            let n = self.per_topic.entry(topic.clone()).or_insert(0);
             *n += 1;
             *n - 1
         };
         if self.divergence.is_some() {
             return;
         }
-        let replayed = serde_json::to_value(&record).expect("records serialise");
+        let replayed: Value = serde_json::from_slice(&message.json).expect("records are JSON");
         let Some(logged) = self.expected.get(index) else {
             if self.complete {
                 self.divergence = Some(Divergence {
                     index,
                     offset: None,
-                    stage: stage_of(topic).into(),
-                    topic: topic.into(),
+                    stage: stage_name(topic, &replayed).into(),
+                    topic: topic.path(),
                     topic_index,
                     field: "(record)".into(),
                     logged: Value::String("nothing: the log ends here".into()),
@@ -116,8 +107,8 @@ impl Recorder for Comparer<'_> {
             }
             return;
         };
-        let found = if logged.topic != topic {
-            Some(("(channel)".to_string(), Value::String(logged.topic.clone()), Value::String(topic.to_string())))
+        let found = if logged.topic != *topic {
+            Some(("(channel)".to_string(), Value::String(logged.topic.path()), Value::String(topic.path())))
         } else {
             first_difference(&logged.value, &replayed)
         };
@@ -126,15 +117,15 @@ impl Recorder for Comparer<'_> {
                 self.divergence = Some(Divergence {
                     index,
                     offset: Some(logged.offset),
-                    stage: stage_of(&logged.topic).into(),
-                    topic: logged.topic.clone(),
+                    stage: stage_name(&logged.topic, &logged.value).into(),
+                    topic: logged.topic.path(),
                     topic_index,
                     field,
                     logged: was,
                     replayed: now,
                 })
             }
-            None if topic == "/digest" => {
+            None if topic.kind == Kind::Digest => {
                 self.digests_matched.push(replayed["stage"].as_str().unwrap_or_default().to_string());
             }
             None => {}
@@ -142,21 +133,11 @@ impl Recorder for Comparer<'_> {
     }
 }
 
-/// The log level a run file was written at, from its metadata.
-pub fn logged_level(log: &RunLog) -> Result<Level> {
-    match log.metadata.get("level").map(String::as_str) {
-        Some("summary") => Ok(Level::Summary),
-        Some("episodes") => Ok(Level::Episodes),
-        Some("full") => Ok(Level::Full),
-        other => Err(Error::Usage(format!("the run's metadata has level {other:?}; expected summary, episodes or full"))),
-    }
-}
-
 /// Re-runs `log`'s scenario and compares. The whole pipeline runs even past a divergence (the
 /// stages cannot stop midway), so a replay takes as long as the run did.
 pub fn replay(log: &RunLog, progress: &dyn Progress) -> Result<ReplayReport> {
     let scenario = log.scenario()?;
-    let level = logged_level(log)?;
+    let level = log.level()?;
     let logged_digest = log.metadata.get("scenario_digest").cloned().unwrap_or_default();
     if scenario.digest() != logged_digest {
         return Err(Error::Divergence(format!(
@@ -164,7 +145,7 @@ pub fn replay(log: &RunLog, progress: &dyn Progress) -> Result<ReplayReport> {
             scenario.digest()
         )));
     }
-    let expected: Vec<&Logged> = log.sequence.iter().filter(|m| m.topic != SUMMARY_TOPIC).collect();
+    let expected: Vec<&Logged> = log.sequence.iter().filter(|m| m.topic.kind != Kind::RunSummary).collect();
     let mut comparer = Comparer::new(expected, level, log);
     if log.metadata.contains_key(REUSED_FROM) {
         // A run made with `--reuse` holds its upstream records: replay its trees and
@@ -181,28 +162,16 @@ pub fn replay(log: &RunLog, progress: &dyn Progress) -> Result<ReplayReport> {
 /// stand in for the stages before it, and only that stage's records are compared. `learn`
 /// needs no inputs; `jtables` needs the learners' Q tables (for the `q` fallback), which the log
 /// does not hold, so it is refused unless the scenario uses the `cap` fallback.
-pub fn replay_stage(log: &RunLog, stage: crate::pipeline::Stage, progress: &dyn Progress) -> Result<ReplayReport> {
-    use crate::pipeline::Stage;
+pub fn replay_stage(log: &RunLog, stage: Stage, progress: &dyn Progress) -> Result<ReplayReport> {
     let scenario = log.scenario()?;
-    let level = logged_level(log)?;
-    if stage == Stage::Jtables && scenario.jtables.fallback == crate::scenario::Fallback::Q {
+    let level = log.level()?;
+    if stage == Stage::Jtable && scenario.jtables.fallback == crate::scenario::Fallback::Q {
         return Err(Error::Usage(
             "--stage jtables: the J tables' fallback reads the learners' Q tables, which the log does not hold; replay the whole run"
                 .into(),
         ));
     }
-    let name = stage.name();
-    let expected: Vec<&Logged> = log
-        .sequence
-        .iter()
-        .filter(|m| {
-            if m.topic == "/digest" {
-                digest_stage(m.value["stage"].as_str().unwrap_or_default()) == name
-            } else {
-                stage_of(&m.topic) == name
-            }
-        })
-        .collect();
+    let expected: Vec<&Logged> = log.sequence.iter().filter(|m| written_by(m, stage)).collect();
     let mut comparer = Comparer::new(expected, level, log);
     crate::model::with_model(&scenario, StageJob { log, scenario: &scenario, stage, rec: &mut comparer, progress })?;
     Ok(finish(comparer, log))
@@ -211,7 +180,7 @@ pub fn replay_stage(log: &RunLog, stage: crate::pipeline::Stage, progress: &dyn 
 struct StageJob<'a, 'c> {
     log: &'a RunLog,
     scenario: &'a crate::Scenario,
-    stage: crate::pipeline::Stage,
+    stage: Stage,
     rec: &'a mut Comparer<'c>,
     progress: &'a dyn Progress,
 }
@@ -219,22 +188,21 @@ struct StageJob<'a, 'c> {
 impl crate::model::WithModel for StageJob<'_, '_> {
     type Output = Result<()>;
     fn call<M: crate::model::Model>(self, model: &M) -> Result<()> {
-        use crate::pipeline::Stage;
         let mut out = crate::pipeline::RunOutput::empty(self.scenario);
         let before = Stage::ALL.iter().position(|s| *s == self.stage).expect("a stage");
         let needs = |s: Stage| Stage::ALL[..before].contains(&s);
-        if needs(Stage::Policies) {
+        if needs(Stage::Policy) {
             out.policies = super::logged_policies(self.log)?;
         }
-        if needs(Stage::Jtables) {
+        if needs(Stage::Jtable) {
             out.jtables = super::logged_jtables(self.log, self.scenario)?;
         }
-        if needs(Stage::Plan) {
+        if needs(Stage::Tree) {
             for name in self.scenario.trees.keys() {
                 out.trees.insert(name.clone(), self.log.tree(self.scenario, model.num_states(), name)?);
             }
         }
-        if self.stage == Stage::Policies {
+        if self.stage == Stage::Policy {
             return Err(Error::Usage(
                 "--stage policies: policies are derived from the learners' Q tables; replay `learn` (or the whole run)".into(),
             ));
@@ -252,8 +220,8 @@ fn finish(mut comparer: Comparer<'_>, log: &RunLog) -> ReplayReport {
         comparer.divergence = Some(Divergence {
             index: comparer.next,
             offset: Some(m.offset),
-            stage: stage_of(&m.topic).into(),
-            topic: m.topic.clone(),
+            stage: stage_name(&m.topic, &m.value).into(),
+            topic: m.topic.path(),
             topic_index: comparer.expected[..comparer.next].iter().filter(|e| e.topic == m.topic).count(),
             field: "(record)".into(),
             logged: m.value.clone(),

@@ -3,11 +3,12 @@
 //! varied without re-learning. Replay of a single stage reads its inputs the same way.
 
 use super::diff::scenario_changes;
-use super::replay::stage_of;
+use super::replay::written_by;
 use crate::error::{Error, Result};
 use crate::learn::{JTable, Policy};
-use crate::log::{RunLog, level_for};
+use crate::log::RunLog;
 use crate::pipeline::Upstream;
+use crate::record::{Kind, Message, Stage};
 use crate::scenario::Scenario;
 use std::collections::BTreeMap;
 
@@ -18,7 +19,7 @@ const DOWNSTREAM_KEYS: [&str; 4] = ["name", "trees", "replanners", "evaluation"]
 /// The logged policies, by name.
 pub fn logged_policies(log: &RunLog) -> Result<BTreeMap<String, Policy>> {
     let mut policies = BTreeMap::new();
-    for name in log.topics.keys().filter_map(|t| t.strip_prefix("/policy/")) {
+    for name in log.names(Kind::Policy) {
         policies.insert(name.to_string(), log.policy(name)?);
     }
     Ok(policies)
@@ -28,7 +29,7 @@ pub fn logged_policies(log: &RunLog) -> Result<BTreeMap<String, Policy>> {
 pub fn logged_jtables(log: &RunLog, scenario: &Scenario) -> Result<BTreeMap<String, JTable>> {
     let fallback = f64::from(scenario.jtables.step_cap) * scenario.costs.step;
     let mut tables = BTreeMap::new();
-    for name in log.topics.keys().filter_map(|t| t.strip_prefix("/jtable/")) {
+    for name in log.names(Kind::JtableRow) {
         let mut table = log.jtable(name)?;
         table.fallback = fallback;
         tables.insert(name.to_string(), table);
@@ -62,16 +63,13 @@ pub fn upstream(log: &RunLog, file: &str, scenario: &Scenario) -> Result<Upstrea
             return Err(Error::Usage(format!("--reuse {file}: the run has no J table for `{name}` (it was cut before the J tables?)")));
         }
     }
-    let is_upstream = |stage: &str| matches!(stage, "learn" | "policies" | "jtables");
+    const UPSTREAM: [Stage; 3] = [Stage::Learn, Stage::Policy, Stage::Jtable];
     let records = log
         .sequence
         .iter()
-        .filter(|m| match m.topic.as_str() {
-            "/digest" => is_upstream(super::replay::digest_stage(m.value["stage"].as_str().unwrap_or_default())),
-            topic => is_upstream(stage_of(topic)),
-        })
-        .map(|m| (m.topic.clone(), level_for(&m.topic), m.value.clone()))
+        .filter(|m| UPSTREAM.iter().any(|stage| written_by(m, *stage)))
+        .map(|m| Message { topic: m.topic.clone(), json: serde_json::to_vec(&m.value).expect("JSON values serialise") })
         .collect();
-    let digests = log.digests().into_iter().filter(|(stage, _)| is_upstream(super::replay::digest_stage(stage))).collect();
+    let digests = log.digests().into_iter().filter(|(stage, _)| Stage::of_digest(stage).is_some_and(|s| UPSTREAM.contains(&s))).collect();
     Ok(Upstream { policies, jtables, digests, records })
 }

@@ -93,3 +93,45 @@ fn load(path: Option<&std::path::Path>, profile: Option<&str>) -> crate::Result<
         None => crate::load_scenario_str(DEFAULT_SCENARIO, DEFAULT_SCENARIO_LABEL, profile),
     }
 }
+
+/// The most worker threads a command accepts: far above any useful count on one machine, far
+/// below what would exhaust it.
+const MAX_THREADS: usize = 256;
+
+/// The worker pool for `--threads` (default: all cores); results are the same for any count.
+fn thread_pool(threads: Option<usize>) -> crate::Result<(rayon::ThreadPool, usize)> {
+    let threads = threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    if !(1..=MAX_THREADS).contains(&threads) {
+        return Err(crate::Error::Usage(format!("--threads: expected a number from 1 to {MAX_THREADS}, found {threads}")));
+    }
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().map_err(|e| crate::Error::Usage(e.to_string()))?;
+    Ok((pool, threads))
+}
+
+/// A `--stage` value: a stage's name (`plan`, `policies` and `jtables` are the names of log
+/// format 1).
+fn parse_stage(name: &str) -> Result<crate::record::Stage, String> {
+    let name = match name {
+        "plan" => "tree",
+        "policies" => "policy",
+        "jtables" => "jtable",
+        other => other,
+    };
+    crate::record::Stage::from_name(name).ok_or_else(|| {
+        let names: Vec<&str> = crate::record::Stage::ALL.iter().map(|s| s.name()).collect();
+        format!("expected one of {}", names.join(", "))
+    })
+}
+
+/// A `--log` value: a level, or `off` (no file).
+#[derive(Clone, Copy, Debug)]
+struct LogChoice(Option<crate::record::Level>);
+
+fn parse_log(name: &str) -> Result<LogChoice, String> {
+    match name {
+        "off" => Ok(LogChoice(None)),
+        other => crate::record::Level::from_name(other)
+            .map(|l| LogChoice(Some(l)))
+            .ok_or_else(|| "expected full, episodes, summary or off".to_string()),
+    }
+}

@@ -39,7 +39,7 @@ pub struct Drawn {
     pub theta: f64,
     pub states: Vec<PegState>,
     pub outcome: Outcome,
-    pub switched: Option<(String, u32)>,
+    pub handover: Option<crate::learn::Handover>,
 }
 
 fn peg_model(scenario: &Scenario) -> Result<PegInHole> {
@@ -78,7 +78,7 @@ pub fn render(args: RenderArgs) -> Result<()> {
             Some(p) => trajectory(&model, *theta, &start, cap, &mut rng, &mut OnState(|x: &PegState| p.act(model.discretize(x)))),
             None => trajectory(&model, *theta, &start, cap, &mut rng, &mut OnState(force_feedback)),
         };
-        drawn.push(Drawn { row: args.policy.clone(), theta: *theta, states, outcome, switched: None });
+        drawn.push(Drawn { row: args.policy.clone(), theta: *theta, states, outcome, handover: None });
     }
     let dir =
         args.out.or_else(|| args.run.as_ref().and_then(|r| r.parent().map(PathBuf::from))).unwrap_or_else(|| PathBuf::from("runs/render"));
@@ -89,7 +89,7 @@ pub fn render(args: RenderArgs) -> Result<()> {
 /// controllers. Does nothing for other models or without a `figure1` section.
 pub fn run_figure1(scenario: &Scenario, out: &RunOutput, dir: &Path) -> Result<()> {
     let (Ok(model), Some(spec)) = (peg_model(scenario), &scenario.evaluation.figure1) else { return Ok(()) };
-    let grid = ThetaGrid::new(&scenario.theta.grid.edges, &scenario.theta.prior);
+    let grid = ThetaGrid::of(&scenario.theta);
     let start = model.initial(scenario.evaluation.start, 0.0, &mut Stream::derive(scenario.seed, "figure1", "start", 0));
     let mut drawn = Vec::new();
     for row in &spec.policies {
@@ -98,7 +98,7 @@ pub fn run_figure1(scenario: &Scenario, out: &RunOutput, dir: &Path) -> Result<(
             driver.0.begin();
             let mut rng = Stream::derive(scenario.seed, "figure1", row, k as u64);
             let (states, outcome) = trajectory(&model, *theta, &start, scenario.evaluation.step_cap, &mut rng, &mut driver);
-            drawn.push(Drawn { row: row.clone(), theta: *theta, states, outcome, switched: driver.0.switched() });
+            drawn.push(Drawn { row: row.clone(), theta: *theta, states, outcome, handover: driver.0.handover() });
         }
     }
     write_figure1(&model, &drawn, dir, spec.theta.len())
@@ -109,7 +109,11 @@ fn write_figure1(model: &PegInHole, drawn: &[Drawn], dir: &Path, columns: usize)
     let panels: Vec<Panel> = drawn
         .iter()
         .map(|d| {
-            let switch = d.switched.as_ref().map(|(p, t)| format!(", → {p} at step {t}")).unwrap_or_default();
+            let switch = match &d.handover {
+                Some(crate::learn::Handover::Switched { policy, step }) => format!(", → {policy} at step {step}"),
+                Some(crate::learn::Handover::Replanned { last, changes }) => format!(", last {last} after {changes} changes"),
+                None => String::new(),
+            };
             println!(
                 "figure 1: {} at θ = {:+.2} mm: {} after {} steps{switch}",
                 d.row,

@@ -17,9 +17,9 @@ pub struct ReplayArgs {
     #[arg(long)]
     spot: Option<usize>,
     /// Replay one stage from its logged inputs (the log's policies, J tables and trees stand in
-    /// for the stages before it): learn, plan or eval.
-    #[arg(long, value_enum)]
-    stage: Option<crate::pipeline::Stage>,
+    /// for the stages before it): learn, tree or eval.
+    #[arg(long, value_parser = super::parse_stage)]
+    stage: Option<crate::record::Stage>,
     /// Seed of the spot-check sample.
     #[arg(long, default_value_t = 0)]
     spot_seed: u64,
@@ -57,8 +57,7 @@ pub fn replay(args: ReplayArgs) -> Result<()> {
         }
         return Err(Error::Divergence(format!("{} of {} spot-checked transitions differ", report.mismatches.len(), report.checked)));
     }
-    let threads = args.threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads.max(1)).build().map_err(|e| Error::Usage(e.to_string()))?;
+    let (pool, _) = super::thread_pool(args.threads)?;
     let bars = Bars::new();
     let report = match args.stage {
         Some(stage) => pool.install(|| replay_stage(&log, stage, &bars))?,

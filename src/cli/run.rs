@@ -2,8 +2,8 @@
 
 use super::progress::Bars;
 use crate::error::{Error, Result};
-use crate::log::{McapRecorder, NullRecorder, RunMetadata, read_run};
-use crate::record::{Level, Recorder};
+use crate::log::{McapRecorder, RunMetadata, read_run};
+use crate::record::{NullRecorder, Recorder};
 use crate::report::{table_rows, table1, timings_md, write_run_dir};
 use crate::scenario::declared_profiles;
 use clap::Args;
@@ -23,8 +23,8 @@ pub struct RunArgs {
     #[arg(long)]
     threads: Option<usize>,
     /// How much goes into run.mcap: full, episodes, summary, or off (no file).
-    #[arg(long, default_value = "episodes")]
-    log: String,
+    #[arg(long, default_value = "episodes", value_parser = super::parse_log)]
+    log: super::LogChoice,
     /// Take the policies and J tables from this earlier run (a run directory or run.mcap) and run
     /// only the trees and the evaluation; the scenario may differ from that run's only in
     /// [trees], [replanners] and [evaluation]. Digests equal those of a full run.
@@ -40,13 +40,7 @@ pub fn run(args: RunArgs) -> Result<()> {
     let profile = args.profile.clone().or_else(|| declared_profiles(&text).contains(&"quick".to_string()).then(|| "quick".to_string()));
     let scenario = super::load(args.scenario.as_deref(), profile.as_deref())?;
     let profile_name = profile.unwrap_or_else(|| "base".into());
-    let level = match args.log.as_str() {
-        "off" => None,
-        "full" => Some(Level::Full),
-        "episodes" => Some(Level::Episodes),
-        "summary" => Some(Level::Summary),
-        other => return Err(Error::Usage(format!("--log: expected full, episodes, summary or off, found `{other}`"))),
-    };
+    let level = args.log.0;
     let reused = match &args.reuse {
         Some(path) => {
             let file = super::run_mcap(path);
@@ -59,11 +53,7 @@ pub fn run(args: RunArgs) -> Result<()> {
     };
     let dir = args.out.unwrap_or_else(|| PathBuf::from(format!("runs/{}-{}-{}", scenario.name, profile_name, scenario.seed)));
     std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
-    let threads = args.threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    if threads == 0 {
-        return Err(Error::Usage("--threads: expected a positive number, found 0".into()));
-    }
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().map_err(|e| Error::Usage(e.to_string()))?;
+    let (pool, threads) = super::thread_pool(args.threads)?;
     let mcap_path = dir.join("run.mcap");
     let mut mcap = match level {
         Some(level) => {

@@ -7,7 +7,7 @@ use crate::grid::ThetaGrid;
 use crate::log::{RunLog, read_run_partial};
 use crate::model::{Model, WithModel, outcome_label};
 use crate::plan::{ROOT, Tree, best_policy, posterior};
-use crate::scenario::{LeafSpec, Scenario};
+use crate::scenario::Scenario;
 use clap::{Args, ValueEnum};
 use serde_json::{Value, json};
 use std::fmt::Write;
@@ -83,11 +83,11 @@ impl WithModel for View<'_> {
         let tree = self.log.tree(self.scenario, model.num_states(), &name)?;
         let spec = &self.scenario.trees[&name];
         let set = &self.scenario.policy_sets[&spec.policy_set];
-        let jtables = match spec.leaf {
-            LeafSpec::Bayes => set.iter().map(|p| self.log.jtable(p)).collect::<Result<Vec<_>>>()?,
-            LeafSpec::Rollout { .. } => Vec::new(),
+        let jtables = match spec.rollout() {
+            None => set.iter().map(|p| self.log.jtable(p)).collect::<Result<Vec<_>>>()?,
+            Some(_) => Vec::new(),
         };
-        let grid = ThetaGrid::new(&self.scenario.theta.grid.edges, &self.scenario.theta.prior);
+        let grid = ThetaGrid::of(&self.scenario.theta);
         let start = resolve(model, &tree, self.args.path.as_deref())?;
         let mut nodes = Vec::new();
         match &self.args.leaf_picks {

@@ -8,9 +8,9 @@
 
 use super::tally::Tally;
 use crate::grid;
-use crate::learn::Controller;
-use crate::model::{Model, Outcome, observe};
-use crate::record::{EpisodeRecord, Level, Ordered, Record, Recorder, TransitionRecord};
+use crate::learn::{Controller, Handover};
+use crate::model::{Driver, Model, Outcome, Step, simulate};
+use crate::record::{Ordered, RecordExt, Recorder, Stage, Topic};
 use crate::rng::Stream;
 use crate::scenario::EvalSpec;
 use rayon::prelude::*;
@@ -37,59 +37,66 @@ pub struct EvalOutput {
 /// Episodes per parallel job: large enough to amortise, small enough to balance two cores.
 const CHUNK: u32 = 64;
 
+/// A row's controller on discrete states, with every step logged.
+struct Play<'a, C, R> {
+    ctl: &'a mut C,
+    rec: &'a mut R,
+    topic: &'a Topic,
+    episode: u32,
+    theta: f64,
+}
+
+impl<M: Model, C: Controller, R: Recorder> Driver<M> for Play<'_, C, R> {
+    fn act(&mut self, _model: &M, s: u32, _x: &M::State, _rng: &mut Stream) -> u32 {
+        self.ctl.act(s)
+    }
+    fn after(&mut self, step: &Step<'_, M::State>) {
+        self.ctl.observe(step.action, step.outcome);
+        self.rec.record_with(self.topic, || step.record(self.episode, self.theta));
+    }
+}
+
+/// The topics of one row.
+struct RowTopics {
+    episode: Topic,
+    transition: Topic,
+}
+
 fn run_episode<M: Model, C: Controller>(
     model: &M,
     ctl: &mut C,
-    row: &str,
-    spec: &EvalSpec,
-    seed: u64,
+    topics: &RowTopics,
+    job: &EvalJob<'_>,
     k: u32,
     rec: &mut impl Recorder,
 ) -> EpisodeResult {
+    let (row, spec, seed) = (topics.episode.name.as_str(), job.spec, job.seed);
     let mut theta_rng = Stream::derive(seed, "eval", "theta", u64::from(k));
     let theta = grid::sample(&spec.theta, &mut theta_rng);
     let mut rng = Stream::derive(seed, "eval", row, u64::from(k));
-    let mut x = model.initial(spec.start, theta, &mut rng);
+    let start = model.initial(spec.start, theta, &mut rng);
     ctl.begin();
-    let (mut cost, mut steps, mut outcome) = (0.0, 0, Outcome::Running);
-    for t in 0..spec.step_cap {
-        let s = model.discretize(&x);
-        let u = ctl.act(s);
-        let tr = model.step(theta, &x, u, &mut rng);
-        let o = observe(model, &tr);
-        ctl.observe(u, o);
-        cost += tr.cost;
-        steps = t + 1;
-        outcome = tr.outcome;
-        if rec.wants(Level::Full) {
-            let state = serde_json::to_value(&tr.next).unwrap_or_default();
-            rec.push(
-                &format!("/eval/{row}/transition"),
-                Record::Transition(TransitionRecord { episode: k, t, theta, s, action: u, next: o, cost: tr.cost, state }),
-            );
+    let ending = {
+        let mut play = Play { ctl: &mut *ctl, rec: &mut *rec, topic: &topics.transition, episode: k, theta };
+        simulate(model, theta, start, spec.step_cap, &mut rng, &mut play)
+    };
+    rec.record_with(&topics.episode, || {
+        let mut record = ending.record(k, theta);
+        match ctl.handover() {
+            Some(Handover::Switched { policy, step }) => {
+                record.switched_to = Some(policy);
+                record.switch_step = Some(step);
+            }
+            Some(Handover::Replanned { last, changes }) => {
+                record.switched_to = Some(last);
+                record.policy_changes = Some(changes);
+            }
+            None => {}
         }
-        if tr.outcome != Outcome::Running {
-            break;
-        }
-        x = tr.next;
-    }
-    if rec.wants(Level::Episodes) {
-        let switch = ctl.switched();
-        rec.push(
-            &format!("/eval/{row}/episode"),
-            Record::Episode(EpisodeRecord {
-                episode: k,
-                theta,
-                steps,
-                cost,
-                outcome: outcome.name().to_string(),
-                switched_to: switch.as_ref().map(|s| s.0.clone()),
-                switch_step: switch.map(|s| s.1),
-            }),
-        );
-    }
+        record
+    });
     rec.boundary();
-    EpisodeResult { theta, steps, cost, outcome }
+    EpisodeResult { theta, steps: ending.steps, cost: ending.cost, outcome: ending.outcome }
 }
 
 /// The settings every row of one evaluation shares.
@@ -113,7 +120,8 @@ pub fn evaluate<M: Model, C: Controller, F: Fn() -> C + Sync>(
     job: &EvalJob<'_>,
     rec: &mut (dyn Recorder + Send),
 ) -> EvalOutput {
-    let EvalJob { spec, bins, seed, tick } = *job;
+    let (eval, EvalJob { spec, bins, tick, .. }) = (job, *job);
+    let topics = RowTopics { episode: Topic::episode(Stage::Eval, row), transition: Topic::transition(Stage::Eval, row) };
     let jobs = spec.episodes.div_ceil(CHUNK);
     let ordered = Ordered::new(rec, jobs as usize);
     let chunks: Vec<Vec<EpisodeResult>> = (0..jobs)
@@ -122,7 +130,7 @@ pub fn evaluate<M: Model, C: Controller, F: Fn() -> C + Sync>(
             let mut ctl = controller();
             let mut lane = ordered.lane(job as usize);
             let end = ((job + 1) * CHUNK).min(spec.episodes);
-            let results = (job * CHUNK..end).map(|k| run_episode(model, &mut ctl, row, spec, seed, k, &mut lane)).collect();
+            let results = (job * CHUNK..end).map(|k| run_episode(model, &mut ctl, &topics, eval, k, &mut lane)).collect();
             tick(u64::from(end - job * CHUNK));
             results
         })

@@ -6,4 +6,4 @@ mod trajectory;
 
 pub use episode::{EpisodeResult, EvalJob, EvalOutput, evaluate};
 pub use tally::{BinTally, Tally, wilson};
-pub use trajectory::{Driver, OnDiscrete, OnState, trajectory};
+pub use trajectory::{OnDiscrete, OnState, trajectory};

@@ -3,6 +3,7 @@
 
 use super::episode::EpisodeResult;
 use crate::model::Outcome;
+use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
 /// The 95 % Wilson score interval for `k` successes in `n` trials, as (low, high) fractions.
@@ -18,7 +19,8 @@ pub fn wilson(k: u32, n: u32) -> (f64, f64) {
     (((centre - spread) / denom).max(0.0), ((centre + spread) / denom).min(1.0))
 }
 
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+/// One evaluated row's numbers; also its log record.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct Tally {
     pub episodes: u32,
     pub success: u32,
@@ -32,7 +34,7 @@ pub struct Tally {
     pub bins: Vec<BinTally>,
 }
 
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct BinTally {
     pub low: f64,
     pub high: f64,
@@ -40,6 +42,10 @@ pub struct BinTally {
     pub success: u32,
     pub mean_steps_success: f64,
     pub mean_cost: f64,
+}
+
+impl crate::record::Record for Tally {
+    const KIND: crate::record::Kind = crate::record::Kind::Tally;
 }
 
 fn mean(sum: f64, n: u32) -> f64 {

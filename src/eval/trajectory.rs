@@ -1,22 +1,16 @@
-//! One episode's full state sequence, for drawings and spot checks. Same simulation standard as
-//! `episode.rs`. The driver is either a `Controller` on discrete states (any Table 1 row) or a
+//! One episode's full state sequence, for drawings. The episode runs through the one loop
+//! ([`simulate`]); the driver is either a `Controller` on discrete states (any Table 1 row) or a
 //! closure on the continuous state (reference controllers that read forces directly).
 
 use crate::learn::Controller;
-use crate::model::{Model, Outcome, observe};
+use crate::model::{Driver, Model, Outcome, Step, simulate};
 use crate::rng::Stream;
-
-/// Picks actions in a trajectory.
-pub trait Driver<M: Model> {
-    fn action(&mut self, model: &M, x: &M::State) -> u32;
-    fn observed(&mut self, _action: u32, _outcome: u32) {}
-}
 
 /// A closure on the continuous state.
 pub struct OnState<F>(pub F);
 
 impl<M: Model, F: FnMut(&M::State) -> u32> Driver<M> for OnState<F> {
-    fn action(&mut self, _model: &M, x: &M::State) -> u32 {
+    fn act(&mut self, _model: &M, _s: u32, x: &M::State, _rng: &mut Stream) -> u32 {
         (self.0)(x)
     }
 }
@@ -25,11 +19,27 @@ impl<M: Model, F: FnMut(&M::State) -> u32> Driver<M> for OnState<F> {
 pub struct OnDiscrete<C>(pub C);
 
 impl<M: Model, C: Controller> Driver<M> for OnDiscrete<C> {
-    fn action(&mut self, model: &M, x: &M::State) -> u32 {
-        self.0.act(model.discretize(x))
+    fn act(&mut self, _model: &M, s: u32, _x: &M::State, _rng: &mut Stream) -> u32 {
+        self.0.act(s)
     }
-    fn observed(&mut self, action: u32, outcome: u32) {
-        self.0.observe(action, outcome);
+    fn after(&mut self, step: &Step<'_, M::State>) {
+        self.0.observe(step.action, step.outcome);
+    }
+}
+
+/// Keeps every state the inner driver's episode visits.
+struct Keep<'a, M: Model, D> {
+    inner: &'a mut D,
+    states: Vec<M::State>,
+}
+
+impl<M: Model, D: Driver<M>> Driver<M> for Keep<'_, M, D> {
+    fn act(&mut self, model: &M, s: u32, x: &M::State, rng: &mut Stream) -> u32 {
+        self.inner.act(model, s, x, rng)
+    }
+    fn after(&mut self, step: &Step<'_, M::State>) {
+        self.inner.after(step);
+        self.states.push(step.transition.next.clone());
     }
 }
 
@@ -42,17 +52,7 @@ pub fn trajectory<M: Model>(
     rng: &mut Stream,
     driver: &mut impl Driver<M>,
 ) -> (Vec<M::State>, Outcome) {
-    let mut states = vec![start.clone()];
-    let mut x = start.clone();
-    for _ in 0..step_cap {
-        let u = driver.action(model, &x);
-        let tr = model.step(theta, &x, u, rng);
-        driver.observed(u, observe(model, &tr));
-        states.push(tr.next.clone());
-        if tr.outcome != Outcome::Running {
-            return (states, tr.outcome);
-        }
-        x = tr.next;
-    }
-    (states, Outcome::Running)
+    let mut keep = Keep { inner: driver, states: vec![start.clone()] };
+    let ending = simulate(model, theta, start.clone(), step_cap, rng, &mut keep);
+    (keep.states, ending.outcome)
 }

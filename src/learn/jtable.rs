@@ -16,9 +16,10 @@
 
 use super::policy::Policy;
 use crate::grid::{self, ThetaGrid};
-use crate::model::{Model, Outcome};
+use crate::model::{Driver, Model, Outcome, Step, simulate};
 use crate::rng::Stream;
 use crate::scenario::{JTableSpec, Prior};
+use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -38,6 +39,68 @@ impl JTable {
     pub fn get(&self, cell: usize, s: u32) -> f64 {
         self.value[cell * self.states as usize + s as usize]
     }
+
+    /// One record per θ cell (`edges` are the θ grid's), as logged.
+    pub fn rows(&self, edges: &[f64]) -> Vec<JTableRow> {
+        let states = self.states as usize;
+        (0..self.cells as usize)
+            .map(|cell| {
+                let row = cell * states..(cell + 1) * states;
+                JTableRow {
+                    cell: cell as u32,
+                    low: edges[cell],
+                    high: edges[cell + 1],
+                    value: self.value[row.clone()].to_vec(),
+                    visits: self.visits[row].to_vec(),
+                }
+            })
+            .collect()
+    }
+
+    /// The table of `policy` its logged rows describe (the cap fallback and the transition count
+    /// are not logged: NaN and 0).
+    pub fn from_rows(policy: &str, rows: &[JTableRow]) -> Result<JTable, String> {
+        let states = rows.first().map_or(0, |r| r.value.len());
+        let mut table = JTable {
+            policy: policy.to_string(),
+            cells: rows.len() as u32,
+            states: states as u32,
+            value: Vec::new(),
+            visits: Vec::new(),
+            fallback: f64::NAN,
+            transitions: 0,
+        };
+        for (i, row) in rows.iter().enumerate() {
+            if row.cell != i as u32 || row.value.len() != states || row.visits.len() != states {
+                return Err(format!(
+                    "row {i}: cell {} with {} values and {} visits, expected cell {i} with {states} of each",
+                    row.cell,
+                    row.value.len(),
+                    row.visits.len()
+                ));
+            }
+            table.value.extend(&row.value);
+            table.visits.extend(&row.visits);
+        }
+        Ok(table)
+    }
+}
+
+/// One θ cell of a J table, as logged.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct JTableRow {
+    pub cell: u32,
+    /// The cell's θ range [low, high).
+    pub low: f64,
+    pub high: f64,
+    /// J per discrete state.
+    pub value: Vec<f64>,
+    /// J-table episodes' visits behind each value (0: a fallback value).
+    pub visits: Vec<u32>,
+}
+
+impl crate::record::Record for JTableRow {
+    const KIND: crate::record::Kind = crate::record::Kind::JtableRow;
 }
 
 /// What a J table is estimated from.
@@ -65,6 +128,21 @@ pub struct QFallback<'a> {
     pub covers: &'a [bool],
 }
 
+/// Follows the policy and keeps (state, cost) of every step.
+struct Visits<'a> {
+    policy: &'a Policy,
+    visited: Vec<(u32, f64)>,
+}
+
+impl<M: Model> Driver<M> for Visits<'_> {
+    fn act(&mut self, _model: &M, s: u32, _x: &M::State, _rng: &mut Stream) -> u32 {
+        self.policy.act(s)
+    }
+    fn after(&mut self, step: &Step<'_, M::State>) {
+        self.visited.push((step.s, step.transition.cost));
+    }
+}
+
 /// One cell's row of J: (values, visits, transitions). Pure in its inputs; the stream of
 /// episode k is (seed, "jtable", policy, cell·2³² + k).
 fn estimate_cell<M: Model>(input: &JTableInput<'_, M>, cell: usize, fallback: f64) -> (Vec<f64>, Vec<u32>, u64) {
@@ -74,26 +152,16 @@ fn estimate_cell<M: Model>(input: &JTableInput<'_, M>, cell: usize, fallback: f6
     let mut visits = vec![0u32; states];
     let mut transitions = 0u64;
     if theta_grid.mass[cell] > 0.0 {
-        let mut visited: Vec<(u32, f64)> = Vec::with_capacity(spec.step_cap as usize);
+        let mut visits_of = Visits { policy, visited: Vec::with_capacity(spec.step_cap as usize) };
         for k in 0..spec.episodes_per_cell {
             let mut rng = Stream::derive(seed, "jtable", &policy.name, ((cell as u64) << 32) | u64::from(k));
             let theta = grid::sample_in_cell(prior, theta_grid, cell, &mut rng);
-            let mut x = model.initial(spec.initial, theta, &mut rng);
-            visited.clear();
-            let mut ended = false;
-            for _ in 0..spec.step_cap {
-                let s = model.discretize(&x);
-                let tr = model.step(theta, &x, policy.act(s), &mut rng);
-                visited.push((s, tr.cost));
-                transitions += 1;
-                if tr.outcome != Outcome::Running {
-                    ended = true;
-                    break;
-                }
-                x = tr.next;
-            }
-            let mut to_go = if ended { 0.0 } else { spec.truncated_cost };
-            for (s, cost) in visited.iter().rev() {
+            let start = model.initial(spec.initial, theta, &mut rng);
+            visits_of.visited.clear();
+            let ending = simulate(model, theta, start, spec.step_cap, &mut rng, &mut visits_of);
+            transitions += u64::from(ending.steps);
+            let mut to_go = if ending.outcome != Outcome::Running { 0.0 } else { spec.truncated_cost };
+            for (s, cost) in visits_of.visited.iter().rev() {
                 to_go += cost;
                 sum[*s as usize] += to_go;
                 visits[*s as usize] += 1;

@@ -1,12 +1,14 @@
 //! Stationary policies: one action per discrete state.
 
 use super::robust_q::QTable;
-use crate::model::Model;
+use crate::model::{Driver, Model};
+use crate::rng::Stream;
 use crate::scenario::FixedPolicySpec;
+use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
 /// Where a policy came from (shown in reports).
-#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum PolicySource {
     /// Plain robust Q-learning.
@@ -19,12 +21,17 @@ pub enum PolicySource {
     },
 }
 
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+/// A stationary policy; also its log record.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct Policy {
     pub name: String,
     pub source: PolicySource,
     /// Action per non-terminal discrete state.
     pub actions: Vec<u32>,
+}
+
+impl crate::record::Record for Policy {
+    const KIND: crate::record::Kind = crate::record::Kind::Policy;
 }
 
 impl Policy {
@@ -65,9 +72,25 @@ pub trait Controller {
     fn act(&mut self, s: u32) -> u32;
     /// What the last action led to (a discrete outcome, GOAL or OUTSIDE included).
     fn observe(&mut self, action: u32, outcome: u32);
-    /// The policy this controller switched to, and at which step (for the log).
-    fn switched(&self) -> Option<(String, u32)> {
+    /// What the controller did about changing policy in this episode (for the log).
+    fn handover(&self) -> Option<Handover> {
         None
+    }
+}
+
+/// How a controller that can change policy ended an episode.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Handover {
+    /// A deployed tree handed over to `policy` at step `step`.
+    Switched { policy: String, step: u32 },
+    /// A replanner's last choice, and how many times its choice changed.
+    Replanned { last: String, changes: u32 },
+}
+
+/// A stationary policy drives an episode by its table alone.
+impl<M: Model> Driver<M> for &Policy {
+    fn act(&mut self, _model: &M, s: u32, _x: &M::State, _rng: &mut Stream) -> u32 {
+        Policy::act(self, s)
     }
 }
 
@@ -89,7 +112,7 @@ impl<C: Controller + ?Sized> Controller for Box<C> {
     fn observe(&mut self, action: u32, outcome: u32) {
         (**self).observe(action, outcome)
     }
-    fn switched(&self) -> Option<(String, u32)> {
-        (**self).switched()
+    fn handover(&self) -> Option<Handover> {
+        (**self).handover()
     }
 }

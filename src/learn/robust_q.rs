@@ -5,8 +5,8 @@
 use super::certainty_equivalence::CertaintyEquivalence;
 use super::policy::{Policy, PolicySource, greedy_actions};
 use crate::grid;
-use crate::model::{Model, Outcome, observe};
-use crate::record::{EpisodeRecord, Level, Record, Recorder, TransitionRecord};
+use crate::model::{Driver, Model, Step, simulate};
+use crate::record::{RecordExt, Recorder, Stage, Topic};
 use crate::rng::Stream;
 use crate::scenario::{LearnMethod, LearnerSpec, Linear};
 use serde::{Deserialize, Serialize};
@@ -112,8 +112,33 @@ struct Episodes<'a> {
     tick: Tick<'a>,
 }
 
-/// The shared episode loop. Episode `k` uses its own stream (seed, "learn", name, k); θ from
-/// the learner's belief, a start from the model, ε-greedy on the current Q. The episodes run in
+/// ε-greedy on the current Q, updating it after every transition (and logging it).
+struct Explorer<'a, R: Recorder> {
+    q: &'a mut QTable,
+    update: &'a mut dyn Update,
+    epsilon: f64,
+    alpha: f64,
+    episode: u32,
+    theta: f64,
+    transitions: u64,
+    topic: &'a Topic,
+    rec: &'a mut R,
+}
+
+impl<M: Model, R: Recorder> Driver<M> for Explorer<'_, R> {
+    fn act(&mut self, _model: &M, s: u32, _x: &M::State, rng: &mut Stream) -> u32 {
+        if rng.bernoulli(self.epsilon) { rng.below(self.q.actions) } else { self.q.best_action(s) }
+    }
+
+    fn after(&mut self, step: &Step<'_, M::State>) {
+        self.update.transition(self.q, step.s, step.action, step.transition.cost, step.outcome, self.alpha);
+        self.transitions += 1;
+        self.rec.record_with(self.topic, || step.record(self.episode, self.theta));
+    }
+}
+
+/// The learners' episodes. Episode `k` uses its own stream (seed, "learn", name, k); θ from the
+/// learner's belief, a start from the model, ε-greedy on the current Q. The episodes run in
 /// order because each reads the Q table the previous ones left.
 fn explore<M: Model>(
     model: &M,
@@ -123,56 +148,29 @@ fn explore<M: Model>(
     mut update: Box<dyn Update + '_>,
 ) -> LearnOutput {
     let Episodes { name, spec, seed, tick } = job;
-    let actions = model.actions().len() as u32;
-    let mut q = QTable::new(model.num_states(), actions);
+    let mut q = QTable::new(model.num_states(), model.actions().len() as u32);
     let mut transitions = 0u64;
-    let episode_topic = format!("/learn/{name}/episode");
-    let transition_topic = format!("/learn/{name}/transition");
+    let (transition_topic, episode_topic) = (Topic::transition(Stage::Learn, name), Topic::episode(Stage::Learn, name));
     for episode in 0..spec.episodes {
         let mut rng = Stream::derive(seed, "learn", name, u64::from(episode));
         let theta = grid::sample(&spec.belief, &mut rng);
-        let mut x = model.initial(spec.initial, theta, &mut rng);
-        let epsilon = lerp(&spec.epsilon, episode, spec.episodes);
-        let alpha = lerp(&spec.alpha, episode, spec.episodes);
-        let (mut cost, mut steps, mut outcome) = (0.0, 0, Outcome::Running);
-        for t in 0..spec.step_cap {
-            let s = model.discretize(&x);
-            let u = if rng.bernoulli(epsilon) { rng.below(actions) } else { q.best_action(s) };
-            let tr = model.step(theta, &x, u, &mut rng);
-            let next = observe(model, &tr);
-            update.transition(&mut q, s, u, tr.cost, next, alpha);
-            transitions += 1;
-            cost += tr.cost;
-            steps = t + 1;
-            outcome = tr.outcome;
-            if rec.wants(Level::Full) {
-                let state = serde_json::to_value(&tr.next).unwrap_or_default();
-                rec.push(
-                    &transition_topic,
-                    Record::Transition(TransitionRecord { episode, t, theta, s, action: u, next, cost: tr.cost, state }),
-                );
-            }
-            if tr.outcome != Outcome::Running {
-                break;
-            }
-            x = tr.next;
-        }
+        let start = model.initial(spec.initial, theta, &mut rng);
+        let mut explorer = Explorer {
+            q: &mut q,
+            update: update.as_mut(),
+            epsilon: lerp(&spec.epsilon, episode, spec.episodes),
+            alpha: lerp(&spec.alpha, episode, spec.episodes),
+            episode,
+            theta,
+            transitions: 0,
+            topic: &transition_topic,
+            rec,
+        };
+        let ending = simulate(model, theta, start, spec.step_cap, &mut rng, &mut explorer);
+        transitions += explorer.transitions;
         update.episode_end(&mut q, episode, episode + 1 == spec.episodes);
         tick(1);
-        if rec.wants(Level::Episodes) {
-            rec.push(
-                &episode_topic,
-                Record::Episode(EpisodeRecord {
-                    episode,
-                    theta,
-                    steps,
-                    cost,
-                    outcome: outcome.name().to_string(),
-                    switched_to: None,
-                    switch_step: None,
-                }),
-            );
-        }
+        rec.record_with(&episode_topic, || ending.record(episode, theta));
         rec.boundary();
     }
     let policy = Policy { name: name.to_string(), source, actions: greedy_actions(&q) };

@@ -1,27 +1,31 @@
-//! Reading a run file back: the `tenon.run` metadata and every message, grouped by topic and
+//! Reading a run file back: the `tenon.run` metadata and every message, typed by its topic and
 //! in file order. Complete files only, or — for `.part` files of killed runs — everything up
 //! to the last closed chunk, with where the file stops.
 
 use super::scan::{End, Item, scan};
 use crate::error::{Error, Result};
+use crate::record::{DigestRecord, Kind, Level, Record, Topic};
 use std::collections::BTreeMap;
 use std::path::Path;
 
 /// One logged message: its topic, the byte offset of its record, and its decoded JSON.
 #[derive(Debug, Clone)]
 pub struct Logged {
-    pub topic: String,
+    pub topic: Topic,
     pub offset: u64,
     pub value: serde_json::Value,
 }
 
-/// A run file in memory: metadata fields and decoded JSON messages per topic, in file order.
+/// A run file in memory: metadata fields and decoded JSON messages, in file order and by topic.
 #[derive(Debug, Default)]
 pub struct RunLog {
+    /// The file's name, for errors.
+    pub file: String,
     pub metadata: BTreeMap<String, String>,
-    pub topics: BTreeMap<String, Vec<serde_json::Value>>,
     /// Every message in file order (the writer's order, which is the pipeline's push order).
     pub sequence: Vec<Logged>,
+    /// Positions in `sequence` of each topic's messages.
+    by_topic: BTreeMap<Topic, Vec<usize>>,
     /// `None` for a complete file; else (byte offset, what was cut) of a partial one.
     pub truncated: Option<(u64, String)>,
     /// The file's length in bytes.
@@ -29,17 +33,49 @@ pub struct RunLog {
 }
 
 impl RunLog {
-    pub fn messages(&self, topic: &str) -> &[serde_json::Value] {
-        self.topics.get(topic).map_or(&[], Vec::as_slice)
+    /// The messages of `topic`, in file order.
+    pub fn logged(&self, topic: &Topic) -> impl Iterator<Item = &Logged> {
+        self.by_topic.get(topic).into_iter().flatten().map(|i| &self.sequence[*i])
+    }
+
+    /// Every topic the file holds, in topic order.
+    pub fn topics(&self) -> impl Iterator<Item = &Topic> {
+        self.by_topic.keys()
+    }
+
+    /// The names (learners, policies, trees, rows) that have a topic of `kind`.
+    pub fn names(&self, kind: Kind) -> Vec<&str> {
+        self.by_topic.keys().filter(|t| t.kind == kind).map(|t| t.name.as_str()).collect()
+    }
+
+    /// The records of `topic`, decoded into their struct; a message that does not fit it is an
+    /// error at its byte offset.
+    pub fn records<R: Record>(&self, topic: &Topic) -> Result<Vec<R>> {
+        self.logged(topic)
+            .map(|m| {
+                serde_json::from_value(m.value.clone())
+                    .map_err(|e| bad_at(&self.file, m.offset, &format!("a {} record on {}", R::KIND.schema_name(), topic.path()), e))
+            })
+            .collect()
     }
 
     /// Stage name → blake3 from the `/digest` records (`run` only in a finished run).
     pub fn digests(&self) -> BTreeMap<String, String> {
-        self.messages("/digest")
-            .iter()
-            .filter_map(|d| Some((d["stage"].as_str()?.to_string(), d["blake3"].as_str()?.to_string())))
-            .collect()
+        let records: Vec<DigestRecord> = self.records(&Topic::digest()).unwrap_or_default();
+        records.into_iter().map(|d| (d.stage, d.blake3)).collect()
     }
+
+    /// The log level the run was written at.
+    pub fn level(&self) -> Result<Level> {
+        let found = self.metadata.get("level").map_or("none", String::as_str);
+        Level::from_name(found).ok_or_else(|| {
+            Error::Usage(format!("{}: the run's metadata has level `{found}`; expected summary, episodes or full", self.file))
+        })
+    }
+}
+
+fn bad_at(file: &str, offset: u64, expected: &str, found: impl std::fmt::Display) -> Error {
+    Error::RunFile { file: file.to_string(), offset, expected: expected.to_string(), found: found.to_string() }
 }
 
 fn bad(file: &Path, offset: u64, expected: &str, found: impl std::fmt::Display) -> Error {
@@ -71,61 +107,72 @@ pub fn read_run_partial(path: &Path) -> Result<RunLog> {
 /// [`read_run_partial`] on bytes already in memory; `path` names them in errors.
 pub fn read_run_bytes(bytes: &[u8], path: &Path) -> Result<RunLog> {
     let scanned = scan(bytes).map_err(|e| bad(path, e.offset, &e.expected, e.found))?;
-    let mut log = RunLog { bytes: bytes.len() as u64, ..RunLog::default() };
+    let mut log = RunLog { file: path.display().to_string(), bytes: bytes.len() as u64, ..RunLog::default() };
     if let End::Truncated { offset, reason } = scanned.end {
         log.truncated = Some((offset, reason));
     }
-    let mut channels: BTreeMap<u16, String> = BTreeMap::new();
-    let mut metadata_at = None;
+    // The metadata first (its format version says how to read the topics), then the channels
+    // and messages in file order.
+    let mut version = None;
+    for item in &scanned.items {
+        if let Item::Metadata { offset, name, fields } = item
+            && name == "tenon.run"
+        {
+            version = Some(check_version(path, *offset, fields)?);
+            log.metadata = fields.clone();
+        }
+    }
+    let Some(version) = version else { return Err(not_tenon(path, &scanned.library)) };
+    let mut channels: BTreeMap<u16, Topic> = BTreeMap::new();
     for item in scanned.items {
         match item {
-            Item::Metadata { offset, name, fields } if name == "tenon.run" => {
-                metadata_at = Some(offset);
-                log.metadata = fields;
-            }
             Item::Channel { id, topic, message_encoding, offset, .. } => {
                 if message_encoding != "json" {
                     return Err(bad(path, offset, "a json channel (tenon writes no others)", format!("`{message_encoding}` on `{topic}`")));
                 }
-                channels.insert(id, topic);
+                // Log format 1 named the tree stage `plan`.
+                let renamed = match (version, topic.strip_prefix("/plan/")) {
+                    (1, Some(rest)) => format!("/tree/{rest}"),
+                    _ => topic.clone(),
+                };
+                let parsed = Topic::parse(&renamed).ok_or_else(|| bad(path, offset, "a tenon channel topic", format!("`{topic}`")))?;
+                channels.insert(id, parsed);
             }
             Item::Message { offset, channel_id, data, .. } => {
                 let topic = channels[&channel_id].clone();
-                let value: serde_json::Value =
-                    serde_json::from_slice(data).map_err(|e| bad(path, offset, &format!("a JSON message on channel {topic}"), e))?;
-                log.topics.entry(topic.clone()).or_default().push(value.clone());
+                let value: serde_json::Value = serde_json::from_slice(data)
+                    .map_err(|e| bad(path, offset, &format!("a JSON message on channel {}", topic.path()), e))?;
+                log.by_topic.entry(topic.clone()).or_default().push(log.sequence.len());
                 log.sequence.push(Logged { topic, offset, value });
             }
             _ => {}
         }
     }
-    let Some(metadata_at) = metadata_at else {
-        let found = if scanned.library.starts_with("tenon") {
-            "a tenon file without it".to_string()
-        } else {
-            format!("an MCAP file written by `{}` (not a tenon run)", scanned.library)
-        };
-        return Err(bad(path, 8, "a `tenon.run` metadata record", found));
-    };
-    let version = log.metadata.get("format_version").and_then(|v| v.parse::<u32>().ok());
-    match version {
-        Some(v) if v <= crate::codec::FORMAT_VERSION => {}
-        Some(v) => {
-            return Err(bad(
-                path,
-                metadata_at,
-                &format!("format_version {} or older (this tenon is {})", crate::codec::FORMAT_VERSION, env!("CARGO_PKG_VERSION")),
-                format!("format_version {v}: written by a newer tenon; read it with that version"),
-            ));
-        }
-        None => return Err(bad(path, metadata_at, "a numeric `format_version` in `tenon.run`", "none")),
-    }
     Ok(log)
 }
 
-fn field<T: serde::de::DeserializeOwned>(v: &serde_json::Value, key: &str, topic: &str) -> Result<T> {
-    serde_json::from_value(v.get(key).cloned().unwrap_or_default())
-        .map_err(|e| Error::Usage(format!("record on {topic} has a bad `{key}`: {e}")))
+/// The error for an MCAP file without tenon's `tenon.run` metadata.
+fn not_tenon(path: &Path, library: &str) -> Error {
+    let found = if library.starts_with("tenon") {
+        "a tenon file without it".to_string()
+    } else {
+        format!("an MCAP file written by `{library}` (not a tenon run)")
+    };
+    bad(path, 8, "a `tenon.run` metadata record", found)
+}
+
+/// The log format version of a `tenon.run` metadata record, refused if newer than this tenon's.
+fn check_version(path: &Path, offset: u64, fields: &BTreeMap<String, String>) -> Result<u32> {
+    match fields.get("format_version").and_then(|v| v.parse::<u32>().ok()) {
+        Some(v) if v <= super::LOG_FORMAT_VERSION => Ok(v),
+        Some(v) => Err(bad(
+            path,
+            offset,
+            &format!("format_version {} or older (this tenon is {})", super::LOG_FORMAT_VERSION, env!("CARGO_PKG_VERSION")),
+            format!("format_version {v}: written by a newer tenon; read it with that version"),
+        )),
+        None => Err(bad(path, offset, "a numeric `format_version` in `tenon.run`", "none")),
+    }
 }
 
 impl RunLog {
@@ -135,7 +182,16 @@ impl RunLog {
         crate::load_scenario_str(text, "run metadata scenario_toml", None)
     }
 
-    /// Tree `name` rebuilt from its `/plan/<name>/node` records (logged at every level).
+    /// The records of `topic`, at least one of them.
+    fn some_records<R: Record>(&self, topic: &Topic) -> Result<Vec<R>> {
+        let records = self.records(topic)?;
+        if records.is_empty() {
+            return Err(Error::Usage(format!("{}: the run has no {} records", self.file, topic.path())));
+        }
+        Ok(records)
+    }
+
+    /// Tree `name` rebuilt from its node records (logged at every level).
     pub fn tree(&self, scenario: &crate::Scenario, states: u32, name: &str) -> Result<crate::plan::Tree> {
         let spec = scenario.trees.get(name).ok_or_else(|| {
             Error::Usage(format!(
@@ -143,97 +199,31 @@ impl RunLog {
                 scenario.trees.keys().cloned().collect::<Vec<_>>().join(", ")
             ))
         })?;
-        let topic = format!("/plan/{name}/node");
-        let nodes = self.messages(&topic);
-        if nodes.is_empty() {
-            return Err(Error::Usage(format!("the run has no {topic} records")));
-        }
+        let topic = Topic::node(name);
+        let nodes = self.some_records(&topic)?;
         let cells = scenario.theta.grid.edges.len() as u32 - 1;
-        let root_outcome: u32 = field(&nodes[0], "outcome", &topic)?;
-        let edges0: Vec<serde_json::Value> = field(&nodes[0], "edges", &topic)?;
-        let actions = edges0.len() as u32;
-        let mut tree = crate::plan::Tree::new(actions, cells, states, spec.depth, spec.dirichlet_e, spec.condition, root_outcome);
-        for (i, node) in nodes.iter().enumerate() {
-            let id = i as u32;
-            if id > 0 {
-                let parent: u32 = field(node, "parent", &topic)?;
-                let action: u32 = field(node, "action", &topic)?;
-                let outcome: u32 = field(node, "outcome", &topic)?;
-                let (child, _) = tree.child_or_insert(parent, action, outcome);
-                if child != id {
-                    return Err(Error::Usage(format!("{topic}: node {id} is out of creation order")));
-                }
-            }
-            let arrivals: Vec<u32> = field(node, "arrivals", &topic)?;
-            tree.arrivals[i * cells as usize..(i + 1) * cells as usize].copy_from_slice(&arrivals);
-            let edges: Vec<serde_json::Value> = field(node, "edges", &topic)?;
-            for (u, edge) in edges.iter().enumerate() {
-                let e = tree.edge(id, u as u32);
-                tree.edge_n[e] = field(edge, "n", &topic)?;
-                tree.edge_q[e] = field(edge, "q", &topic)?;
-                let total: Vec<u32> = field(edge, "theta_total", &topic)?;
-                tree.edge_total[e * cells as usize..(e + 1) * cells as usize].copy_from_slice(&total);
-            }
-        }
-        if spec.condition == crate::scenario::Condition::State {
-            for id in 1..tree.len() {
-                let parent = tree.parent[id as usize];
-                let key = (tree.outcome[parent as usize], tree.action[id as usize]);
-                let arrivals = tree.arrivals[id as usize * cells as usize..(id as usize + 1) * cells as usize].to_vec();
-                let pooled = tree.pooled.entry(key).or_default();
-                pooled.total.resize(cells as usize, 0);
-                let row = pooled.by_outcome.entry(tree.outcome[id as usize]).or_insert_with(|| vec![0; cells as usize]);
-                for (i, a) in arrivals.iter().enumerate() {
-                    pooled.total[i] += a;
-                    row[i] += a;
-                }
-            }
-        }
-        Ok(tree)
+        crate::plan::Tree::from_nodes(&nodes, cells, states, spec.depth, spec.dirichlet_e, spec.condition)
+            .map_err(|e| Error::Usage(format!("{}: {}: {e}", self.file, topic.path())))
     }
 
-    /// The J table of `policy` from its `/jtable/<policy>` records.
+    /// The J table of `policy` from its row records.
     pub fn jtable(&self, policy: &str) -> Result<crate::learn::JTable> {
-        let topic = format!("/jtable/{policy}");
-        let rows = self.messages(&topic);
-        if rows.is_empty() {
-            return Err(Error::Usage(format!("the run has no {topic} records")));
-        }
-        let mut table = crate::learn::JTable {
-            policy: policy.to_string(),
-            cells: rows.len() as u32,
-            states: 0,
-            value: Vec::new(),
-            visits: Vec::new(),
-            fallback: f64::NAN,
-            transitions: 0,
-        };
-        for row in rows {
-            let value: Vec<f64> = field(row, "value", &topic)?;
-            let visits: Vec<u32> = field(row, "visits", &topic)?;
-            table.states = value.len() as u32;
-            table.value.extend(value);
-            table.visits.extend(visits);
-        }
-        Ok(table)
+        let topic = Topic::jtable(policy);
+        let rows = self.some_records(&topic)?;
+        crate::learn::JTable::from_rows(policy, &rows).map_err(|e| Error::Usage(format!("{}: {}: {e}", self.file, topic.path())))
     }
 
     /// The evaluation tally of `row`.
     pub fn tally(&self, row: &str) -> Result<crate::eval::Tally> {
-        let topic = format!("/eval/{row}/summary");
-        let v = self.messages(&topic).first().ok_or_else(|| Error::Usage(format!("the run has no {topic} record")))?;
-        serde_json::from_value(v.clone()).map_err(|e| Error::Usage(format!("{topic}: {e}")))
+        self.some_records(&Topic::tally(row)).map(|mut t| t.swap_remove(0))
     }
-}
 
-impl RunLog {
-    /// The stationary policy `name` from its `/policy/<name>` record.
+    /// The stationary policy `name` from its record.
     pub fn policy(&self, name: &str) -> Result<crate::learn::Policy> {
-        let topic = format!("/policy/{name}");
-        let v = self.messages(&topic).first().ok_or_else(|| {
-            let known: Vec<&str> = self.topics.keys().filter_map(|t| t.strip_prefix("/policy/")).collect();
-            Error::Usage(format!("the run has no policy `{name}` (it has: {})", known.join(", ")))
-        })?;
-        serde_json::from_value(v.clone()).map_err(|e| Error::Usage(format!("{topic}: {e}")))
+        let records = self.records(&Topic::policy(name))?;
+        records
+            .into_iter()
+            .next()
+            .ok_or_else(|| Error::Usage(format!("the run has no policy `{name}` (it has: {})", self.names(Kind::Policy).join(", "))))
     }
 }

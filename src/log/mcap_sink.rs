@@ -3,7 +3,7 @@
 
 use super::schemas::schema_for;
 use crate::error::{Error, Result};
-use crate::record::{Level, Record, Recorder};
+use crate::record::{Kind, Level, Message, Recorder, RunSummaryRecord, Topic};
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::BufWriter;
@@ -24,16 +24,13 @@ pub struct RunMetadata {
 /// Metadata key naming the run a `--reuse` run took its policies and J tables from.
 pub const REUSED_FROM: &str = "reused_from";
 
-/// Topic of the closing record with tenon's own per-channel counts.
-pub const SUMMARY_TOPIC: &str = "/run/summary";
-
 pub struct McapRecorder {
     writer: Option<mcap::Writer<BufWriter<File>>>,
     part: PathBuf,
     target: PathBuf,
     level: Level,
     channels: BTreeMap<String, u16>,
-    schemas: BTreeMap<&'static str, u16>,
+    schemas: BTreeMap<Kind, u16>,
     counts: BTreeMap<String, u64>,
     clock: u64,
     /// Messages written since the last flush (a boundary with none closes no chunk).
@@ -63,11 +60,12 @@ impl McapRecorder {
         fields.insert("scenario_digest".to_string(), meta.scenario_digest.clone());
         fields.insert("seed".to_string(), meta.seed.to_string());
         fields.insert("profile".to_string(), meta.profile.clone());
-        fields.insert("level".to_string(), format!("{:?}", meta.level).to_lowercase());
+        fields.insert("level".to_string(), meta.level.name().to_string());
         if let Some(source) = &meta.reused_from {
             fields.insert(REUSED_FROM.to_string(), source.clone());
         }
-        fields.insert("format_version".to_string(), crate::codec::FORMAT_VERSION.to_string());
+        fields.insert("format_version".to_string(), super::LOG_FORMAT_VERSION.to_string());
+        fields.insert("digest_version".to_string(), crate::codec::FORMAT_VERSION.to_string());
         fields.insert("tenon_version".to_string(), env!("CARGO_PKG_VERSION").to_string());
         fields.insert("rustc".to_string(), env!("TENON_RUSTC").to_string());
         fields.insert("git_commit".to_string(), env!("TENON_GIT_COMMIT").to_string());
@@ -95,28 +93,28 @@ impl McapRecorder {
         Ok(())
     }
 
-    fn channel(&mut self, topic: &str) -> mcap::McapResult<u16> {
-        if let Some(id) = self.channels.get(topic) {
+    fn channel(&mut self, topic: &Topic, path: &str) -> mcap::McapResult<u16> {
+        if let Some(id) = self.channels.get(path) {
             return Ok(*id);
         }
         let writer = self.writer.as_mut().expect("open until finish");
-        let (name, schema) = schema_for(topic);
-        let schema_id = match self.schemas.get(name) {
+        let schema_id = match self.schemas.get(&topic.kind) {
             Some(id) => *id,
             None => {
-                let id = writer.add_schema(name, "jsonschema", schema.as_bytes())?;
-                self.schemas.insert(name, id);
+                let id = writer.add_schema(topic.kind.schema_name(), "jsonschema", schema_for(topic.kind).as_bytes())?;
+                self.schemas.insert(topic.kind, id);
                 id
             }
         };
-        let id = writer.add_channel(schema_id, topic, "json", &BTreeMap::new())?;
-        self.channels.insert(topic.to_string(), id);
+        let id = writer.add_channel(schema_id, path, "json", &BTreeMap::new())?;
+        self.channels.insert(path.to_string(), id);
         Ok(id)
     }
 
-    fn write(&mut self, topic: &str, data: &[u8]) -> mcap::McapResult<()> {
-        let channel_id = self.channel(topic)?;
-        let count = self.counts.entry(topic.to_string()).or_insert(0);
+    fn write(&mut self, topic: &Topic, data: &[u8]) -> mcap::McapResult<()> {
+        let path = topic.path();
+        let channel_id = self.channel(topic, &path)?;
+        let count = self.counts.entry(path).or_insert(0);
         let header = mcap::records::MessageHeader { channel_id, sequence: *count as u32, log_time: self.clock, publish_time: self.clock };
         *count += 1;
         self.clock += 1;
@@ -130,10 +128,10 @@ impl McapRecorder {
         if let Some(e) = self.error.take() {
             return Err(Error::Log(e));
         }
-        let mut counts = self.counts.clone();
-        counts.insert(SUMMARY_TOPIC.to_string(), 1);
-        let summary = serde_json::to_vec(&serde_json::json!({ "message_counts": counts })).expect("json");
-        self.write(SUMMARY_TOPIC, &summary).map_err(log_err)?;
+        let mut message_counts = self.counts.clone();
+        message_counts.insert(Topic::run_summary().path(), 1);
+        let summary = Message::new(Topic::run_summary(), &RunSummaryRecord { message_counts });
+        self.write(&summary.topic, &summary.json).map_err(log_err)?;
         let mut writer = self.writer.take().expect("finish once");
         writer.finish().map_err(log_err)?;
         drop(writer);
@@ -143,16 +141,15 @@ impl McapRecorder {
 }
 
 impl Recorder for McapRecorder {
-    fn level(&self) -> Level {
-        self.level
+    fn wants(&self, level: Level) -> bool {
+        level <= self.level
     }
 
-    fn push(&mut self, topic: &str, record: Record) {
+    fn push(&mut self, message: Message) {
         if self.error.is_some() {
             return;
         }
-        let data = serde_json::to_vec(&record).expect("records serialise");
-        if let Err(e) = self.write(topic, &data) {
+        if let Err(e) = self.write(&message.topic, &message.json) {
             self.error = Some(e.to_string());
         }
     }
@@ -170,18 +167,5 @@ impl Recorder for McapRecorder {
             use std::io::Write;
             let _ = writeln!(trace, "{}", self.clock);
         }
-    }
-}
-
-/// Keeps nothing: a run with logging off.
-pub struct NullRecorder;
-
-impl Recorder for NullRecorder {
-    fn level(&self) -> Level {
-        Level::Summary
-    }
-    fn push(&mut self, _topic: &str, _record: Record) {}
-    fn wants(&self, _level: Level) -> bool {
-        false
     }
 }

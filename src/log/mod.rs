@@ -8,7 +8,13 @@ mod scan;
 mod schemas;
 
 pub use mcap_read::{Logged, RunLog, read_run, read_run_bytes, read_run_partial};
-pub use mcap_sink::{McapRecorder, NullRecorder, REUSED_FROM, RunMetadata, SUMMARY_TOPIC};
+pub use mcap_sink::{McapRecorder, REUSED_FROM, RunMetadata};
 pub use recover::{Recovered, recover};
 pub use scan::{End, Item, MAGIC, Scan, ScanError, scan};
-pub use schemas::{level_for, schema_for};
+pub use schemas::schema_for;
+
+/// Version of the run file's layout (topics, record shapes, metadata keys), written as the
+/// metadata's `format_version`. It moves with the log alone; the version the digests hash is
+/// [`crate::codec::FORMAT_VERSION`] (metadata `digest_version`). Version 1 named the tree
+/// stage's topics `/plan/<tree>/…`; the reader maps them.
+pub const LOG_FORMAT_VERSION: u32 = 2;

@@ -2,10 +2,13 @@
 //! checks every CRC the writer stored, so a damaged file's error says where it broke and what
 //! was expected there. Only uncompressed chunks are opened (tenon writes no others).
 //!
-//! Hand-written rather than `mcap::read::LinearReader` for two reasons: the crate's errors carry
-//! no offset, and some of its record parsers trust length fields (a flipped byte can ask for a
-//! multi-gigabyte allocation or slice out of range). Every length here is checked against the
-//! bytes that are actually there before it is used.
+//! Hand-written rather than on `mcap` 0.26 (measured against its source and 21,256 bit-flipped
+//! files): its `sans_io::LinearReader` can bound record lengths and check CRCs (both off by
+//! default), but its errors carry no byte offset, it reports no record's offset, and it cannot
+//! tell a never-closed file's half-patched last chunk from damage; its record parser still
+//! reserves whatever a string length claims (up to 4 GiB), and its chunk walk can panic on an
+//! inner record that overruns its chunk (`linear_reader.rs:745`). Every length here is checked
+//! against the bytes that are actually there before it is used.
 
 use std::collections::BTreeMap;
 

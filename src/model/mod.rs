@@ -5,11 +5,13 @@
 
 mod chain;
 pub mod peg_in_hole;
+mod simulate;
 mod tiger;
 pub mod wrist;
 
 pub use chain::Chain;
 pub use peg_in_hole::{PegInHole, PegState};
+pub use simulate::{Driver, Ending, Step, simulate};
 pub use tiger::Tiger;
 
 use crate::rng::Stream;

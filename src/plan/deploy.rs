@@ -10,58 +10,51 @@
 
 use super::posterior::{best_policy, extend, posterior};
 use super::tree::{ROOT, Tree};
-use crate::learn::{Controller, JTable, Policy};
+use crate::learn::{Controller, Handover, JTable, Policy};
 
-/// π^p_D(M) (or the BAMCP baseline when `fallback` is set).
+/// Whom a deployed tree hands over to once it stops following the tree.
+pub enum Handoff<'a> {
+    /// The best π ∈ M under the posterior (the Bayesian leaf's rule): M's J tables and policies,
+    /// in the policy set's order.
+    BestOf { jtables: Vec<&'a JTable>, policies: Vec<&'a Policy> },
+    /// BAMCP: the tree's rollout policy.
+    Rollout(&'a Policy),
+}
+
+/// π^p_D(M) (or the BAMCP baseline for a `Rollout` handoff).
 pub struct Deployed<'a> {
     tree: &'a Tree,
     prior: &'a [f64],
-    jtables: Vec<&'a JTable>,
-    policies: Vec<&'a Policy>,
-    /// BAMCP: the rollout policy to follow once off the tree.
-    fallback: Option<&'a Policy>,
+    handoff: Handoff<'a>,
     node: Option<u32>,
     /// Posterior carried past the tree's edge (the step that left it).
     belief: Option<Vec<f64>>,
-    follow: Option<usize>,
+    /// The policy followed since the handover.
+    follow: Option<&'a Policy>,
     t: u32,
     switch: Option<(String, u32)>,
 }
 
 impl<'a> Deployed<'a> {
-    pub fn new(
-        tree: &'a Tree,
-        prior: &'a [f64],
-        jtables: Vec<&'a JTable>,
-        policies: Vec<&'a Policy>,
-        fallback: Option<&'a Policy>,
-    ) -> Deployed<'a> {
-        Deployed { tree, prior, jtables, policies, fallback, node: Some(ROOT), belief: None, follow: None, t: 0, switch: None }
+    pub fn new(tree: &'a Tree, prior: &'a [f64], handoff: Handoff<'a>) -> Deployed<'a> {
+        Deployed { tree, prior, handoff, node: Some(ROOT), belief: None, follow: None, t: 0, switch: None }
     }
 
     fn switch_to(&mut self, s: u32) {
-        let k = match self.fallback {
-            Some(_) => usize::MAX,
-            None => {
+        let policy = match &self.handoff {
+            Handoff::Rollout(p) => *p,
+            Handoff::BestOf { jtables, policies } => {
                 let belief = match (&self.belief, self.node) {
                     (Some(b), _) => b.clone(),
                     (None, Some(node)) => posterior(self.tree, self.prior, node),
                     (None, None) => self.prior.to_vec(),
                 };
-                best_policy(&belief, &self.jtables, s).policy
+                policies[best_policy(&belief, jtables, s).policy]
             }
         };
-        self.follow = Some(k);
+        self.follow = Some(policy);
         self.node = None;
-        let name = self.policy(k).name.clone();
-        self.switch = Some((name, self.t));
-    }
-
-    fn policy(&self, k: usize) -> &'a Policy {
-        match self.fallback {
-            Some(p) => p,
-            None => self.policies[k],
-        }
+        self.switch = Some((policy.name.clone(), self.t));
     }
 }
 
@@ -85,7 +78,7 @@ impl Controller for Deployed<'_> {
         if self.follow.is_none() {
             self.switch_to(s);
         }
-        self.policy(self.follow.expect("switched above")).act(s)
+        self.follow.expect("switched above").act(s)
     }
 
     fn observe(&mut self, action: u32, outcome: u32) {
@@ -102,8 +95,8 @@ impl Controller for Deployed<'_> {
         }
     }
 
-    fn switched(&self) -> Option<(String, u32)> {
-        self.switch.clone()
+    fn handover(&self) -> Option<Handover> {
+        self.switch.clone().map(|(policy, step)| Handover::Switched { policy, step })
     }
 }
 
@@ -157,7 +150,7 @@ impl Controller for Replanner<'_> {
         }
     }
 
-    fn switched(&self) -> Option<(String, u32)> {
-        self.last.map(|k| (self.policies[k].name.clone(), self.changes))
+    fn handover(&self) -> Option<Handover> {
+        self.last.map(|k| Handover::Replanned { last: self.policies[k].name.clone(), changes: self.changes })
     }
 }

@@ -7,7 +7,7 @@ mod posterior;
 mod search;
 mod tree;
 
-pub use deploy::{Deployed, Replanner};
+pub use deploy::{Deployed, Handoff, Replanner};
 pub use posterior::{LeafChoice, best_policy, posterior};
 pub use search::{SearchInput, search};
-pub use tree::{NO_ACTION, ROOT, Tree};
+pub use tree::{EdgeRecord, NO_ACTION, NodeRecord, ROOT, Tree};

@@ -9,7 +9,7 @@ use super::tree::{ROOT, Tree};
 use crate::grid::{self, ThetaGrid};
 use crate::learn::{JTable, Policy, rollout};
 use crate::model::{Model, Outcome, observe};
-use crate::record::{Level, Record, Recorder, SimulationRecord};
+use crate::record::{RecordExt, Recorder, SimulationRecord, Topic};
 use crate::rng::Stream;
 use crate::scenario::{Condition, Prior, TreeSpec};
 
@@ -27,7 +27,7 @@ pub struct SearchInput<'a, M: Model> {
     /// The true continuous start state.
     pub root: M::State,
     pub seed: u64,
-    /// Called with the simulations done, every 1,024 and at the end.
+    /// Called with the simulations done, every [`SIMULATIONS_PER_FLUSH`] and at the end.
     pub tick: crate::learn::Tick<'a>,
 }
 
@@ -69,8 +69,8 @@ fn count(tree: &mut Tree, node: u32, action: u32, outcome: u32, child: u32, cell
 fn leaf_value<M: Model>(input: &SearchInput<'_, M>, tree: &Tree, node: u32, theta: f64, x: &M::State, rng: &mut Stream) -> (f64, u64) {
     match input.rollout {
         Some((policy, cap)) => {
-            let (cost, steps, _) = rollout(input.model, policy, theta, x, cap, rng);
-            (cost, u64::from(steps))
+            let ending = rollout(input.model, policy, theta, x, cap, rng);
+            (ending.cost, u64::from(ending.steps))
         }
         None => {
             let belief = posterior(tree, &input.theta_grid.mass, node);
@@ -79,8 +79,8 @@ fn leaf_value<M: Model>(input: &SearchInput<'_, M>, tree: &Tree, node: u32, thet
     }
 }
 
-/// Simulations between two log flushes: a simulation is a few microseconds, so a flush (a closed
-/// MCAP chunk) after each would cost more than the search.
+/// Simulations between two log flushes and progress ticks: a simulation is a few microseconds,
+/// so a flush (a closed MCAP chunk) after each would cost more than the search.
 const SIMULATIONS_PER_FLUSH: u32 = 1024;
 
 /// Runs `spec.simulations` simulations; simulation k uses the stream (seed, "plan", name, k).
@@ -97,12 +97,12 @@ pub fn search<M: Model>(input: &SearchInput<'_, M>, rec: &mut impl Recorder) -> 
         spec.condition,
         root_state,
     );
-    let topic = format!("/plan/{}/simulation", input.name);
+    let topic = Topic::simulation(input.name);
     let mut transitions = 0u64;
     let mut path: Vec<(u32, u32, f64, u32)> = Vec::with_capacity(spec.depth as usize);
     for k in 0..spec.simulations {
-        if k % 1024 == 1023 {
-            (input.tick)(1024);
+        if k % SIMULATIONS_PER_FLUSH == SIMULATIONS_PER_FLUSH - 1 {
+            (input.tick)(u64::from(SIMULATIONS_PER_FLUSH));
         }
         let mut rng = Stream::derive(input.seed, "plan", input.name, u64::from(k));
         let theta = grid::sample(input.prior, &mut rng);
@@ -141,24 +141,18 @@ pub fn search<M: Model>(input: &SearchInput<'_, M>, rec: &mut impl Recorder) -> 
             tree.edge_n[e] += 1;
             tree.edge_q[e] += (total - tree.edge_q[e]) / f64::from(tree.edge_n[e]);
         }
-        if rec.wants(Level::Episodes) {
-            let steps = path.iter().map(|(_, u, _, o)| [*u, *o]);
-            rec.push(
-                &topic,
-                Record::Simulation(SimulationRecord {
-                    simulation: k,
-                    theta,
-                    cell: cell as u32,
-                    path: steps.collect(),
-                    leaf_value: leaf,
-                    total,
-                }),
-            );
-        }
+        rec.record_with(&topic, || SimulationRecord {
+            simulation: k,
+            theta,
+            cell: cell as u32,
+            path: path.iter().map(|(_, u, _, o)| [*u, *o]).collect(),
+            leaf_value: leaf,
+            total,
+        });
         if (k + 1) % SIMULATIONS_PER_FLUSH == 0 {
             rec.boundary();
         }
     }
-    (input.tick)(u64::from(spec.simulations % 1024));
+    (input.tick)(u64::from(spec.simulations % SIMULATIONS_PER_FLUSH));
     (tree, transitions)
 }

@@ -2,6 +2,7 @@
 //! Node ids are creation order, so a tree is a pure function of the simulations that built it.
 
 use crate::scenario::Condition;
+use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -157,5 +158,137 @@ impl Tree {
     pub fn arrivals_total(&self, node: u32) -> u32 {
         let c = self.cells as usize;
         self.arrivals[node as usize * c..(node as usize + 1) * c].iter().sum()
+    }
+}
+
+/// One node's final statistics as logged: enough, with the other nodes, to rebuild the tree.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct NodeRecord {
+    /// Creation order; the root is 0.
+    pub id: u32,
+    pub parent: u32,
+    /// The action from the parent (`u32::MAX` at the root).
+    pub action: u32,
+    /// The discrete outcome that led here (the root's discrete state at the root).
+    pub outcome: u32,
+    pub depth: u32,
+    /// Simulations that arrived here, per θ cell.
+    pub arrivals: Vec<u32>,
+    pub edges: Vec<EdgeRecord>,
+}
+
+/// One edge (node, action) of a [`NodeRecord`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct EdgeRecord {
+    pub action: u32,
+    pub n: u32,
+    pub q: f64,
+    /// Simulations through the edge, per θ cell.
+    pub theta_total: Vec<u32>,
+}
+
+impl crate::record::Record for NodeRecord {
+    const KIND: crate::record::Kind = crate::record::Kind::Node;
+}
+
+impl Tree {
+    /// The record of `node`.
+    pub fn node_record(&self, node: u32) -> NodeRecord {
+        let (n, cells) = (node as usize, self.cells as usize);
+        let edges = (0..self.actions)
+            .map(|u| {
+                let e = self.edge(node, u);
+                EdgeRecord {
+                    action: u,
+                    n: self.edge_n[e],
+                    q: self.edge_q[e],
+                    theta_total: self.edge_total[e * cells..(e + 1) * cells].to_vec(),
+                }
+            })
+            .collect();
+        NodeRecord {
+            id: node,
+            parent: self.parent[n],
+            action: self.action[n],
+            outcome: self.outcome[n],
+            depth: self.depth[n],
+            arrivals: self.arrivals[n * cells..(n + 1) * cells].to_vec(),
+            edges,
+        }
+    }
+
+    /// The tree the records of all its nodes describe, in creation order; an error names the
+    /// first record that does not fit (a foreign, reordered or inconsistent log).
+    pub fn from_nodes(
+        nodes: &[NodeRecord],
+        cells: u32,
+        states: u32,
+        depth_limit: u32,
+        dirichlet_e: f64,
+        condition: Condition,
+    ) -> Result<Tree, String> {
+        let root = nodes.first().ok_or("no node records")?;
+        let actions = root.edges.len() as u32;
+        if actions == 0 {
+            return Err("the root has no edges".into());
+        }
+        let mut tree = Tree::new(actions, cells, states, depth_limit, dirichlet_e, condition, root.outcome);
+        let c = cells as usize;
+        for (i, node) in nodes.iter().enumerate() {
+            let id = i as u32;
+            let at = |what: &str| format!("node record {i}: {what}");
+            if node.id != id {
+                return Err(at(&format!("id {} out of creation order", node.id)));
+            }
+            if id > 0 {
+                if node.parent >= id || node.action >= actions || node.outcome >= states + 2 {
+                    return Err(at(&format!("parent {}, action {}, outcome {} do not fit", node.parent, node.action, node.outcome)));
+                }
+                if tree.is_terminal(node.parent) {
+                    return Err(at("its parent is a terminal outcome"));
+                }
+                let (child, created) = tree.child_or_insert(node.parent, node.action, node.outcome);
+                if child != id || !created {
+                    return Err(at("a second node for the same (parent, action, outcome)"));
+                }
+            }
+            if node.arrivals.len() != c || node.edges.len() != actions as usize {
+                return Err(at(&format!(
+                    "{} arrival cells and {} edges, expected {c} and {actions}",
+                    node.arrivals.len(),
+                    node.edges.len()
+                )));
+            }
+            tree.arrivals[i * c..(i + 1) * c].copy_from_slice(&node.arrivals);
+            for (u, edge) in node.edges.iter().enumerate() {
+                if edge.theta_total.len() != c {
+                    return Err(at(&format!("edge {u} has {} cells, expected {c}", edge.theta_total.len())));
+                }
+                let e = tree.edge(id, u as u32);
+                tree.edge_n[e] = edge.n;
+                tree.edge_q[e] = edge.q;
+                tree.edge_total[e * c..(e + 1) * c].copy_from_slice(&edge.theta_total);
+            }
+        }
+        if condition == Condition::State {
+            tree.pool_arrivals();
+        }
+        Ok(tree)
+    }
+
+    /// Rebuilds the pooled counts of a `state`-conditioned tree from its per-node arrivals.
+    fn pool_arrivals(&mut self) {
+        let cells = self.cells as usize;
+        for id in 1..self.len() as usize {
+            let parent = self.parent[id] as usize;
+            let key = (self.outcome[parent], self.action[id]);
+            let pooled = self.pooled.entry(key).or_default();
+            pooled.total.resize(cells, 0);
+            let row = pooled.by_outcome.entry(self.outcome[id]).or_insert_with(|| vec![0; cells]);
+            for (i, a) in self.arrivals[id * cells..(id + 1) * cells].iter().enumerate() {
+                pooled.total[i] += a;
+                row[i] += a;
+            }
+        }
     }
 }

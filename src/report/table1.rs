@@ -4,7 +4,7 @@
 use crate::eval::{Tally, wilson};
 use crate::learn::{Policy, PolicySource};
 use crate::pipeline::StageTiming;
-use crate::scenario::{LeafSpec, Scenario};
+use crate::scenario::{Row, Scenario};
 use std::collections::BTreeMap;
 use std::fmt::Write;
 
@@ -44,17 +44,18 @@ pub fn learner_of(scenario: &Scenario, policies: &BTreeMap<String, Policy>, row:
         kinds.dedup();
         kinds.join(", ")
     };
-    if let Some(t) = scenario.trees.get(row) {
-        let leaf = match &t.leaf {
-            LeafSpec::Bayes => "Bayesian leaf".to_string(),
-            LeafSpec::Rollout { policy, .. } => format!("rollout leaf with {policy}"),
-        };
-        format!("tree D={} over {} ({leaf}; {})", t.depth, t.policy_set, set_sources(&t.policy_set))
-    } else if let Some(r) = scenario.replanners.get(row) {
-        let set = &scenario.trees[&r.tree].policy_set;
-        format!("replanning over {set} with {}'s counts ({})", r.tree, set_sources(set))
-    } else {
-        source(policies, row)
+    match scenario.row(row) {
+        Some(Row::Tree { spec, .. }) => {
+            let leaf = match spec.rollout() {
+                None => "Bayesian leaf".to_string(),
+                Some((policy, _)) => format!("rollout leaf with {policy}"),
+            };
+            format!("tree D={} over {} ({leaf}; {})", spec.depth, spec.policy_set, set_sources(&spec.policy_set))
+        }
+        Some(Row::Replanner { tree, spec }) => {
+            format!("replanning over {} with {tree}'s counts ({})", spec.policy_set, set_sources(&spec.policy_set))
+        }
+        Some(Row::Policy(_)) | None => source(policies, row),
     }
 }
 

@@ -65,36 +65,23 @@ fn replay_is_bit_exact_and_names_the_first_divergent_record() {
     let (code, out, err) = tenon(&["replay", file.to_str().unwrap()]);
     assert_eq!(code, 0, "{out}{err}");
     let log = tenon::log::read_run(&file).unwrap();
+    use tenon::record::{DigestRecord, Stage, Topic};
     let records = log.sequence.len() - 1; // the closing /run/summary is the writer's, not the pipeline's
-    let stages = log.messages("/digest").len();
+    let digests: Vec<DigestRecord> = log.records(&Topic::digest()).unwrap();
+    let stages = digests.len();
     assert!(out.contains(&format!("bit-exact: {records} of {records} logged records reproduced; {stages} stage digests matched")), "{out}");
     // One stage at a time, from the logged policies, J tables and trees.
-    for stage in ["learn", "plan", "eval"] {
-        let (code, out, err) = tenon(&["replay", file.to_str().unwrap(), "--stage", stage]);
-        assert_eq!(code, 0, "{stage}: {out}{err}");
-        let n = log.sequence.iter().filter(|m| tenon::audit::stage_of(&m.topic) == stage).count();
-        assert!(
-            out.contains(&format!(
-                "bit-exact: {}",
-                n + log
-                    .messages("/digest")
-                    .iter()
-                    .filter(|d| {
-                        let s = d["stage"].as_str().unwrap();
-                        s.starts_with(match stage {
-                            "plan" => "tree/",
-                            "learn" => "learn/",
-                            _ => "eval/",
-                        })
-                    })
-                    .count()
-            )),
-            "{stage}: {out}"
-        );
+    // (`plan` is the tree stage's name in log format 1, still accepted.)
+    for (arg, stage) in [("learn", Stage::Learn), ("tree", Stage::Tree), ("plan", Stage::Tree), ("eval", Stage::Eval)] {
+        let (code, out, err) = tenon(&["replay", file.to_str().unwrap(), "--stage", arg]);
+        assert_eq!(code, 0, "{arg}: {out}{err}");
+        let n = log.sequence.iter().filter(|m| m.topic.stage == Some(stage)).count();
+        let own_digests = digests.iter().filter(|d| Stage::of_digest(&d.stage) == Some(stage)).count();
+        assert!(out.contains(&format!("bit-exact: {}", n + own_digests)), "{arg}: {out}");
     }
 
     // One learning episode's cost changed in the file: replay must stop exactly there.
-    let target = log.sequence.iter().position(|m| m.topic == "/learn/robust/episode").unwrap() + 3;
+    let target = log.sequence.iter().position(|m| m.topic == Topic::episode(Stage::Learn, "robust")).unwrap() + 3;
     let tampered = dir.join("tampered.mcap");
     tamper(&file, &tampered, target, |text| {
         let mut v: serde_json::Value = serde_json::from_str(text).unwrap();
@@ -119,7 +106,8 @@ fn spot_checks_re_simulate_peg_transitions_from_their_logged_inputs() {
     assert!(out.contains("bit-exact: next state, discrete outcome and cost equal in all 100"), "{out}");
     // A transition whose logged state was altered is caught.
     let log = tenon::log::read_run(&file).unwrap();
-    let target = log.sequence.iter().position(|m| m.topic == "/eval/robust/transition" && m.value["t"] == 0).unwrap();
+    let topic = tenon::record::Topic::transition(tenon::record::Stage::Eval, "robust");
+    let target = log.sequence.iter().position(|m| m.topic == topic && m.value["t"] == 0).unwrap();
     let tampered = dir.join("tampered.mcap");
     tamper(&file, &tampered, target, |text| {
         let mut v: serde_json::Value = serde_json::from_str(text).unwrap();
@@ -185,7 +173,7 @@ fn reuse_runs_only_trees_and_evaluation_with_the_digests_of_a_full_run() {
     let (code, out, _) = tenon(&["replay", b.to_str().unwrap()]);
     assert!(code == 0 && out.contains("bit-exact"), "{out}");
     let timings = std::fs::read_to_string(b.join("timings.md")).unwrap();
-    assert!(!timings.contains("| learn |") && timings.contains("| plan |"), "{timings}");
+    assert!(!timings.contains("| learn |") && timings.contains("| tree |"), "{timings}");
 
     // A search setting changed: the same digests as a full run of the changed scenario.
     let text = std::fs::read_to_string(&tiger).unwrap();

@@ -49,18 +49,22 @@ fn run_writes_the_run_directory_without_part_files() {
 
 #[test]
 fn log_counts_match_the_runs_own_summary_and_every_channel_has_a_schema() {
+    use tenon::record::{RunSummaryRecord, Stage, Topic};
     let log = tenon::log::read_run(&tiger_run().join("run.mcap")).unwrap();
-    let summary = &log.messages("/run/summary")[0]["message_counts"];
-    let counts = summary.as_object().unwrap();
-    assert_eq!(counts.len(), log.topics.len());
-    for (topic, messages) in &log.topics {
-        assert_eq!(counts[topic].as_u64(), Some(messages.len() as u64), "{topic}");
+    let summary: Vec<RunSummaryRecord> = log.records(&Topic::run_summary()).unwrap();
+    let counts = &summary[0].message_counts;
+    assert_eq!(counts.len(), log.topics().count());
+    for topic in log.topics() {
+        assert_eq!(counts[&topic.path()], log.logged(topic).count() as u64, "{}", topic.path());
     }
-    assert_eq!(log.messages("/plan/tree-d3/node").len() as u64, counts["/plan/tree-d3/node"].as_u64().unwrap());
-    assert_eq!(log.messages("/eval/tree-d3/episode").len(), 5000);
+    assert_eq!(counts["/tree/tree-d3/node"], log.logged(&Topic::node("tree-d3")).count() as u64);
+    assert_eq!(log.logged(&Topic::episode(Stage::Eval, "tree-d3")).count(), 5000);
     assert_eq!(log.metadata["profile"], "ci");
-    for topic in log.topics.keys() {
-        assert_ne!(tenon::log::schema_for(topic).0, "tenon.Any", "{topic} has a real schema");
+    // Every channel's schema is derived from its record struct and names the draft Foxglove reads.
+    for topic in log.topics() {
+        let schema: serde_json::Value = serde_json::from_str(&tenon::log::schema_for(topic.kind)).unwrap();
+        assert_eq!(schema["$schema"], "https://json-schema.org/draft/2020-12/schema", "{}", topic.path());
+        assert!(schema["properties"].as_object().is_some_and(|p| !p.is_empty()), "{} has a real schema", topic.path());
     }
 }
 

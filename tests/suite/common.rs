@@ -14,7 +14,7 @@ pub fn scenario(name: &str, profile: Option<&str>) -> Scenario {
 
 /// Runs a scenario in-process with logging off.
 pub fn run(scenario: &Scenario) -> RunOutput {
-    tenon::run_scenario(scenario, &mut tenon::log::NullRecorder, &Quiet)
+    tenon::run_scenario(scenario, &mut tenon::record::NullRecorder, &Quiet)
 }
 
 /// The path of the built `tenon` binary.

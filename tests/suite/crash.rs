@@ -101,7 +101,8 @@ fn killed_runs_keep_every_flushed_episode() {
                 );
             }
             let flushed = last_flush(&trace) as usize;
-            lost_episodes += full[readable.min(flushed)..flushed].iter().filter(|m| m.topic.ends_with("/episode")).count() as u64;
+            lost_episodes +=
+                full[readable.min(flushed)..flushed].iter().filter(|m| m.topic.kind == tenon::record::Kind::Episode).count() as u64;
             assert!(readable >= flushed, "{scenario} kill {i}: {flushed} messages were flushed, only {readable} are readable");
             if let Some(n) = python_count(&part) {
                 assert_eq!(n, readable as u64, "{scenario} kill {i}: the Python reader disagrees");

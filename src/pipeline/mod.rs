@@ -1,0 +1,190 @@
+//! The stages in data-flow order — learn, policies, J tables, trees, evaluation — each a pure
+//! function of the scenario and the streams it derives, each digested as it finishes. Parallel
+//! work (learners, J-table cells, trees, evaluation episodes) is split by index and merged in
+//! index order, so the result is the same for any thread count. Records stream to the recorder
+//! while a stage runs, through `Ordered` lanes that keep index order; each stage's digest is
+//! logged as soon as it is known. The recorder never feeds back.
+
+mod stages;
+mod timing;
+
+pub use timing::{StageTiming, process_cpu_seconds};
+
+use crate::codec;
+use crate::eval::EvalOutput;
+use crate::grid::ThetaGrid;
+use crate::learn::{Controller, JTable, LearnOutput, Policy};
+use crate::model::{Model, WithModel};
+use crate::plan::{Deployed, Handoff, Replanner, Tree};
+use crate::record::{DigestRecord, Message, RecordExt, Recorder, Stage, Topic};
+use crate::scenario::{Row, Scenario, TreeSpec};
+use stages::StageContext;
+use std::collections::BTreeMap;
+
+/// Everything a run produced.
+#[derive(Debug)]
+pub struct RunOutput {
+    pub scenario_digest: String,
+    pub learned: BTreeMap<String, LearnOutput>,
+    pub policies: BTreeMap<String, Policy>,
+    pub jtables: BTreeMap<String, JTable>,
+    pub trees: BTreeMap<String, Tree>,
+    pub evals: Vec<EvalOutput>,
+    /// Stage name → blake3 of its canonical output; `run` digests all of them.
+    pub digests: BTreeMap<String, String>,
+    pub timings: Vec<StageTiming>,
+}
+
+/// Progress reports for long stages (the CLI shows bars; tests pass a no-op).
+pub trait Progress: Sync {
+    fn stage(&self, _name: &str, _total: u64) {}
+    fn advance(&self, _n: u64) {}
+    fn finish_stage(&self) {}
+}
+
+/// A progress sink that shows nothing.
+pub struct Quiet;
+impl Progress for Quiet {}
+
+impl RunOutput {
+    /// An output holding nothing yet but the scenario's digest.
+    pub fn empty(scenario: &Scenario) -> RunOutput {
+        RunOutput {
+            scenario_digest: scenario.digest(),
+            learned: BTreeMap::new(),
+            policies: BTreeMap::new(),
+            jtables: BTreeMap::new(),
+            trees: BTreeMap::new(),
+            evals: Vec::new(),
+            digests: BTreeMap::new(),
+            timings: Vec::new(),
+        }
+    }
+}
+
+/// Runs every stage of `scenario` on `model`, logging to `rec` (a `NullRecorder` keeps nothing).
+pub fn run<M: Model>(model: &M, scenario: &Scenario, rec: &mut (dyn Recorder + Send), progress: &dyn Progress) -> RunOutput {
+    run_with(model, scenario, None, rec, progress)
+}
+
+/// The outputs of the stages before the trees, taken from an earlier run of the same upstream
+/// scenario (`tenon run --reuse`): its policies and J tables, and the records those stages
+/// logged (learning records, policies, J-table rows, their digests), in the order they were
+/// logged.
+pub struct Upstream {
+    pub policies: BTreeMap<String, Policy>,
+    pub jtables: BTreeMap<String, JTable>,
+    /// The upstream stages' digests (also among `records`, on `/digest`).
+    pub digests: BTreeMap<String, String>,
+    pub records: Vec<Message>,
+}
+
+/// Runs `scenario`: every stage, or — on top of `upstream` — only the trees and the evaluation.
+/// The upstream records are logged again as they were, so the file reads like a run that learned
+/// them itself, and because every stage is a pure function of its inputs the digests equal those
+/// of a full run.
+pub fn run_with<M: Model>(
+    model: &M,
+    scenario: &Scenario,
+    upstream: Option<Upstream>,
+    rec: &mut (dyn Recorder + Send),
+    progress: &dyn Progress,
+) -> RunOutput {
+    let mut out = RunOutput::empty(scenario);
+    let digest = out.scenario_digest.clone();
+    note_digest(rec, &mut out, "scenario", digest);
+    let stages: &[Stage] = match upstream {
+        None => &Stage::ALL,
+        Some(upstream) => {
+            for message in upstream.records {
+                if rec.wants(message.topic.level()) {
+                    rec.push(message);
+                }
+            }
+            rec.boundary();
+            out.digests.extend(upstream.digests);
+            out.policies = upstream.policies;
+            out.jtables = upstream.jtables;
+            &[Stage::Tree, Stage::Eval]
+        }
+    };
+    for stage in stages {
+        run_stage(model, scenario, *stage, &mut out, rec, progress);
+    }
+    let run_digest = codec::digest(&out.digests);
+    note_digest(rec, &mut out, "run", run_digest);
+    rec.boundary();
+    out
+}
+
+/// Runs one stage, reading what earlier stages left in `out` and adding its own results and
+/// its timing.
+pub fn run_stage<M: Model>(
+    model: &M,
+    scenario: &Scenario,
+    stage: Stage,
+    out: &mut RunOutput,
+    rec: &mut (dyn Recorder + Send),
+    progress: &dyn Progress,
+) {
+    let body = match stage {
+        Stage::Learn => stages::learn_stage,
+        Stage::Policy => stages::policy_stage,
+        Stage::Jtable => stages::jtable_stage,
+        Stage::Tree => stages::tree_stage,
+        Stage::Eval => stages::eval_stage,
+    };
+    let theta_grid = ThetaGrid::of(&scenario.theta);
+    let clock = timing::Clock::start(model);
+    let transitions = body(&StageContext { model, scenario, theta_grid: &theta_grid, progress }, out, rec);
+    out.timings.push(clock.stop(model, stage.name(), transitions));
+}
+
+/// Records a stage's digest in the output and on `/digest`, the moment it is known, so a
+/// partial log carries the digests of every stage it finished.
+fn note_digest(rec: &mut (dyn Recorder + Send), out: &mut RunOutput, stage: &str, digest: String) {
+    rec.record(&Topic::digest(), &DigestRecord { stage: stage.to_string(), blake3: digest.clone() });
+    out.digests.insert(stage.to_string(), digest);
+}
+
+/// The controller that plays row `row` of Table 1: a stationary policy, a deployed tree
+/// (π^p_D, or the BAMCP deployment for a rollout leaf), or a robust replanner.
+pub fn controller_for<'a>(scenario: &'a Scenario, out: &'a RunOutput, theta_grid: &'a ThetaGrid, row: &'a str) -> Box<dyn Controller + 'a> {
+    let set_of = |spec: &TreeSpec| {
+        let set = &scenario.policy_sets[&spec.policy_set];
+        (set.iter().map(|p| &out.jtables[p]).collect(), set.iter().map(|p| &out.policies[p]).collect())
+    };
+    match scenario.row(row).expect("the scenario check made every row a policy, tree or replanner") {
+        Row::Policy(name) => Box::new(&out.policies[name]),
+        Row::Replanner { tree, spec } => {
+            let (jtables, policies) = set_of(spec);
+            Box::new(Replanner::new(&out.trees[tree], &theta_grid.mass, jtables, policies))
+        }
+        Row::Tree { name, spec } => {
+            let handoff = match spec.rollout() {
+                Some((policy, _)) => Handoff::Rollout(&out.policies[policy]),
+                None => {
+                    let (jtables, policies) = set_of(spec);
+                    Handoff::BestOf { jtables, policies }
+                }
+            };
+            Box::new(Deployed::new(&out.trees[name], &theta_grid.mass, handoff))
+        }
+    }
+}
+
+/// Runs a whole scenario with whichever model it names, or only its trees and evaluation on top
+/// of an earlier run's upstream.
+pub struct RunJob<'a> {
+    pub scenario: &'a Scenario,
+    pub upstream: Option<Upstream>,
+    pub rec: &'a mut (dyn Recorder + Send),
+    pub progress: &'a dyn Progress,
+}
+
+impl WithModel for RunJob<'_> {
+    type Output = RunOutput;
+    fn call<M: Model>(self, model: &M) -> RunOutput {
+        run_with(model, self.scenario, self.upstream, self.rec, self.progress)
+    }
+}
