@@ -161,3 +161,180 @@ impl Controller for Replanner<'_> {
         self.last.map(|k| (self.policies[k].name.clone(), self.changes))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::learn::PolicySource;
+    use crate::scenario::Condition;
+
+    const PRIOR: [f64; 2] = [0.5, 0.5];
+
+    /// 2 actions, 2 θ cells, 2 running states (K = 4, outcome 2 = GOAL), e = 1, D = 2:
+    ///
+    /// ```text
+    /// root (s0) ─u1→ n1 (s1, depth 1) ─u0→ n2 (s1, depth 2)
+    ///           └u0→ n3 (s0)
+    /// ```
+    /// Root: (u0) n 3, Q 5, total [0, 3] → n3 [0, 3]; (u1) n 8, Q 4, total [8, 0] → n1 [8, 0];
+    /// greedy u1. n1: (u0) n 4, Q 2, total [4, 0] → n2 [4, 0]; u1 untried; greedy u0.
+    ///
+    /// Posteriors (cell 0's share p; likelihood (1 + v)/(4 + total)):
+    ///   root: prior, p = 1/2.
+    ///   n1: l = [9/12, 1/4] → [3/4, 1/4].
+    ///   n2: l = [5/8, 1/4]; ∝ [3/4·5/8, 1/4·1/4] = [15/32, 2/32] → p = 15/17.
+    ///   root, u1 → s0 (unseen): l = [1/12, 1/4]; ∝ [1/24, 3/24] → p = 1/4.
+    ///   n1, u0 → s0 (unseen): l = [1/8, 1/4]; ∝ [3/32, 2/32] → p = 3/5.
+    fn fixture() -> Tree {
+        let mut t = Tree::new(2, 2, 2, 2, 1.0, Condition::History, 0);
+        let (n1, _) = t.child_or_insert(ROOT, 1, 1);
+        let (n2, _) = t.child_or_insert(n1, 0, 1);
+        let (n3, _) = t.child_or_insert(ROOT, 0, 0);
+        assert_eq!((n1, n2, n3), (1, 2, 3));
+        let edge = |t: &mut Tree, node: u32, u: u32, n: u32, q: f64, total: [u32; 2], child: u32| {
+            let e = t.edge(node, u);
+            (t.edge_n[e], t.edge_q[e]) = (n, q);
+            t.edge_total[e * 2..e * 2 + 2].copy_from_slice(&total);
+            t.arrivals[child as usize * 2..child as usize * 2 + 2].copy_from_slice(&total);
+        };
+        edge(&mut t, ROOT, 0, 3, 5.0, [0, 3], n3);
+        edge(&mut t, ROOT, 1, 8, 4.0, [8, 0], n1);
+        edge(&mut t, n1, 0, 4, 2.0, [4, 0], n2);
+        t
+    }
+
+    /// left = u0 everywhere, right = u1 everywhere. J as [cell 0, cell 1] per state:
+    ///   left:  s0 [3, 0], s1 [1, 0];   right: s0 [0, 2], s1 [0, 4].
+    /// So at s0 left costs 3p and right 2(1 − p): left iff p < 2/5;
+    ///    at s1 left costs p  and right 4(1 − p): left iff p < 4/5.
+    /// By belief: prior (1/2): s0 right, s1 left. n1 (3/4): s0 right, s1 left. n2 (15/17): s0 right,
+    /// s1 right. Off at the root (1/4): s0 left, s1 left. Off at n1 (3/5): s0 right, s1 left.
+    fn policy_set() -> ([JTable; 2], [Policy; 2]) {
+        let j = |name: &str, value: [f64; 4]| JTable {
+            policy: name.into(),
+            cells: 2,
+            states: 2,
+            value: value.to_vec(),
+            visits: vec![1; 4],
+            fallback: 100.0,
+            transitions: 0,
+        };
+        let p = |name: &str, u: u32| Policy { name: name.into(), source: PolicySource::Fixed, actions: vec![u, u] };
+        // Row-major [cell][state]: [c0 s0, c0 s1, c1 s0, c1 s1].
+        ([j("left", [3.0, 1.0, 0.0, 0.0]), j("right", [0.0, 0.0, 2.0, 4.0])], [p("left", 0), p("right", 1)])
+    }
+
+    #[test]
+    fn fixture_posteriors_are_the_hand_computed_ones() {
+        let t = fixture();
+        assert_eq!(posterior(&t, &PRIOR, 1), [0.75, 0.25]);
+        let n2 = posterior(&t, &PRIOR, 2);
+        assert!((n2[0] - 15.0 / 17.0).abs() <= 1e-15, "{n2:?}");
+        assert_eq!(extend(&t, &PRIOR, ROOT, 1, 0), [0.25, 0.75]);
+        let off = extend(&t, &[0.75, 0.25], 1, 0, 0);
+        assert!((off[0] - 0.6).abs() <= 1e-15, "{off:?}");
+    }
+
+    /// Plays `steps` (state, then the (action, outcome) observed after acting, if any) and returns
+    /// the actions taken.
+    fn play(c: &mut impl Controller, steps: &[(u32, Option<u32>)]) -> Vec<u32> {
+        c.begin();
+        steps
+            .iter()
+            .map(|(s, outcome)| {
+                let u = c.act(*s);
+                if let Some(o) = outcome {
+                    c.observe(u, *o);
+                }
+                u
+            })
+            .collect()
+    }
+
+    #[test]
+    fn deployed_follows_the_tree_to_depth_d_then_the_best_policy_by_the_posterior_there() {
+        let t = fixture();
+        let (j, p) = policy_set();
+        let mut d = Deployed::new(&t, &PRIOR, vec![&j[0], &j[1]], vec![&p[0], &p[1]], None);
+        // Root: greedy u1 → s1 (n1); n1: greedy u0 → s1 (n2, depth D); at n2 in s1 the posterior
+        // p = 15/17 picks right (left 15/17 > right 8/17; n1's or the prior's belief would pick
+        // left), whose u1 it plays from then on.
+        assert_eq!(play(&mut d, &[(0, Some(1)), (1, Some(1)), (1, Some(0)), (0, Some(1)), (1, None)]), vec![1, 0, 1, 1, 1]);
+        assert_eq!(d.switched(), Some(("right".to_string(), 2)));
+    }
+
+    #[test]
+    fn deployed_switches_when_the_history_leaves_the_tree_and_never_again() {
+        let t = fixture();
+        let (j, p) = policy_set();
+        let mut d = Deployed::new(&t, &PRIOR, vec![&j[0], &j[1]], vec![&p[0], &p[1]], None);
+        // Root: u1 → s0, not a child of (root, u1): p = 1/4, in s0 left (3/4 < 3/2; the prior
+        // would pick right). Then left's u0, even in s1 where it is still the best.
+        assert_eq!(play(&mut d, &[(0, Some(0)), (0, Some(1)), (1, Some(1)), (1, None)]), vec![1, 0, 0, 0]);
+        assert_eq!(d.switched(), Some(("left".to_string(), 1)));
+        // Off at n1 (u0 → s0 unseen): p = 3/5, in s0 right (0.8 < 1.8). Later in s1, where that
+        // belief would now pick left (0.6 < 1.6), it keeps right: one switch per episode.
+        assert_eq!(play(&mut d, &[(0, Some(1)), (1, Some(0)), (0, Some(1)), (1, Some(1)), (1, None)]), vec![1, 0, 1, 1, 1]);
+        assert_eq!(d.switched(), Some(("right".to_string(), 2)));
+        // `begin` resets: the depth-D episode again.
+        assert_eq!(play(&mut d, &[(0, Some(1)), (1, Some(1)), (1, None)]), vec![1, 0, 1]);
+        assert_eq!(d.switched(), Some(("right".to_string(), 2)));
+        d.begin();
+        assert_eq!(d.switched(), None);
+    }
+
+    #[test]
+    fn deployed_switches_at_depth_d_even_where_the_tree_has_a_greedy_action() {
+        let mut t = fixture();
+        t.depth_limit = 1;
+        let (j, p) = policy_set();
+        let mut d = Deployed::new(&t, &PRIOR, vec![&j[0], &j[1]], vec![&p[0], &p[1]], None);
+        // n1 is at depth 1 = D: instead of its greedy u0 it switches by n1's p = 3/4: in s1 left
+        // (3/4 < 1), and keeps left's u0 in s0 (where p = 3/4 would pick right).
+        assert_eq!(play(&mut d, &[(0, Some(1)), (1, Some(0)), (0, None)]), vec![1, 0, 0]);
+        assert_eq!(d.switched(), Some(("left".to_string(), 1)));
+    }
+
+    #[test]
+    fn deployed_switches_at_once_on_an_untried_root() {
+        let t = Tree::new(2, 2, 2, 2, 1.0, Condition::History, 0);
+        let (j, p) = policy_set();
+        let mut d = Deployed::new(&t, &PRIOR, vec![&j[0], &j[1]], vec![&p[0], &p[1]], None);
+        // The prior in s1: left (1/2 < 2); then left in s0 too (the prior would pick right there).
+        assert_eq!(play(&mut d, &[(1, Some(0)), (0, None)]), vec![0, 0]);
+        assert_eq!(d.switched(), Some(("left".to_string(), 0)));
+    }
+
+    #[test]
+    fn a_bamcp_tree_switches_to_its_rollout_policy() {
+        let t = fixture();
+        let (j, p) = policy_set();
+        let roll = Policy { name: "roll".into(), source: PolicySource::Fixed, actions: vec![1, 0] };
+        let mut d = Deployed::new(&t, &PRIOR, vec![&j[0], &j[1]], vec![&p[0], &p[1]], Some(&roll));
+        assert_eq!(play(&mut d, &[(0, Some(1)), (1, Some(1)), (1, Some(0)), (0, None)]), vec![1, 0, 0, 1]);
+        assert_eq!(d.switched(), Some(("roll".to_string(), 2)));
+        assert_eq!(play(&mut d, &[(0, Some(0)), (1, None)]), vec![1, 0]);
+        assert_eq!(d.switched(), Some(("roll".to_string(), 1)));
+    }
+
+    #[test]
+    fn replanner_rechooses_every_step_by_the_posterior_of_the_history() {
+        let t = fixture();
+        let (j, p) = policy_set();
+        let mut r = Replanner::new(&t, &PRIOR, vec![&j[0], &j[1]], vec![&p[0], &p[1]]);
+        // Root, prior, s0: right (u1) → n1. n1, p = 3/4, s1: left (u0) → n2. n2, p = 15/17, s1:
+        // right (u1) → s0, but (n2, u1) was never tried: l = [1/4, 1/4], p stays 15/17 and is
+        // frozen. s1: right; s0: right. Changes: right → left → right = 2.
+        assert_eq!(play(&mut r, &[(0, Some(1)), (1, Some(1)), (1, Some(0)), (1, Some(1)), (0, None)]), vec![1, 0, 1, 1, 1]);
+        assert_eq!(r.switched(), Some(("right".to_string(), 2)));
+        // Off at n1 (u0 → s0 unseen), p = 3/5 from then on: s0 right, s1 left, s0 right.
+        // right, left, right, left, right: 4 changes.
+        assert_eq!(play(&mut r, &[(0, Some(1)), (1, Some(0)), (0, Some(1)), (1, Some(0)), (0, None)]), vec![1, 0, 1, 0, 1]);
+        assert_eq!(r.switched(), Some(("right".to_string(), 4)));
+        // Off at the root: p = 1/4 is kept (the prior would pick right in s0): left throughout.
+        assert_eq!(play(&mut r, &[(0, Some(0)), (0, Some(1)), (1, Some(0)), (0, None)]), vec![1, 0, 0, 0]);
+        assert_eq!(r.switched(), Some(("left".to_string(), 1)));
+        r.begin();
+        assert_eq!(r.switched(), None);
+    }
+}

@@ -162,3 +162,297 @@ pub fn search<M: Model>(input: &SearchInput<'_, M>, rec: &mut impl Recorder) -> 
     (input.tick)(u64::from(spec.simulations % 1024));
     (tree, transitions)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::learn::PolicySource;
+    use crate::model::Transition;
+    use crate::record::Buffer;
+    use crate::scenario::LeafSpec;
+    use std::collections::BTreeMap;
+    use std::sync::atomic::{AtomicU64, Ordering};
+
+    /// A tree whose root has `n` and `q` on its edges (one θ cell, one running state).
+    fn root_with(n: &[u32], q: &[f64]) -> Tree {
+        let mut t = Tree::new(n.len() as u32, 1, 1, 3, 1.0, Condition::History, 0);
+        t.edge_n.copy_from_slice(n);
+        t.edge_q.copy_from_slice(q);
+        t
+    }
+
+    #[test]
+    fn select_tries_the_lowest_untried_action_first() {
+        assert_eq!(select(&root_with(&[0, 0, 0], &[0.0; 3]), ROOT, 1.0), 0);
+        // Even a tried action with a very low Q waits until every action was tried once.
+        assert_eq!(select(&root_with(&[2, 0, 0], &[-100.0, 0.0, 0.0]), ROOT, 1.0), 1);
+        assert_eq!(select(&root_with(&[2, 1, 0], &[-100.0, -100.0, 0.0]), ROOT, 0.0), 2);
+        assert_eq!(select(&root_with(&[0, 5, 5], &[0.0, -1.0, -1.0]), ROOT, 1.0), 0);
+    }
+
+    #[test]
+    fn select_subtracts_the_exploration_bonus_from_q() {
+        // n = [7, 1], Q = [1, 1.5], N = 8, ln 8 = 2.07944:
+        //   score_0 = 1   − c·√(2.07944 / 7) = 1   − c·0.54503
+        //   score_1 = 1.5 − c·√(2.07944 / 1) = 1.5 − c·1.44202
+        // c = 0: 1 < 1.5, the greedy u0. c = 0.5: 0.72748 < 0.77899, still u0.
+        // c = 1: 0.45497 > 0.05798, exploration flips the choice to the rarely tried u1
+        // (the flip is at c = 0.5 / (1.44202 − 0.54503) = 0.5574).
+        let t = root_with(&[7, 1], &[1.0, 1.5]);
+        assert_eq!(select(&t, ROOT, 0.0), 0);
+        assert_eq!(select(&t, ROOT, 0.5), 0);
+        assert_eq!(select(&t, ROOT, 1.0), 1);
+        assert_eq!(t.greedy(ROOT), Some(0));
+    }
+
+    #[test]
+    fn select_breaks_exact_ties_to_the_lowest_index() {
+        // Equal n: score_u = Q_u − c·√(ln 3), the same bonus, so u1 and u2 tie exactly at 1 − 1.048.
+        assert_eq!(select(&root_with(&[1, 1, 1], &[2.0, 1.0, 1.0]), ROOT, 1.0), 1);
+        assert_eq!(select(&root_with(&[4, 4, 4], &[1.0, 1.0, 1.0]), ROOT, 3.0), 0);
+        // c = 0: the bonus is 0·√(…) = 0 whatever n is, so u1 (n = 2) and u2 (n = 9) tie at 1.
+        assert_eq!(select(&root_with(&[1, 2, 9], &[3.0, 1.0, 1.0]), ROOT, 0.0), 1);
+    }
+
+    #[test]
+    fn count_adds_one_to_the_edge_total_and_the_childs_arrivals_per_cell() {
+        // 2 actions, 3 cells, 2 running states (outcome 2 = GOAL); the root is in s1.
+        let mut t = Tree::new(2, 3, 2, 3, 1.0, Condition::History, 1);
+        let (a, _) = t.child_or_insert(ROOT, 1, 0);
+        let (g, _) = t.child_or_insert(ROOT, 1, 2);
+        count(&mut t, ROOT, 1, 0, a, 2);
+        count(&mut t, ROOT, 1, 0, a, 0);
+        count(&mut t, ROOT, 1, 2, g, 2);
+        let e = t.edge(ROOT, 1);
+        assert_eq!(&t.edge_total[e * 3..e * 3 + 3], &[1, 0, 2]);
+        assert_eq!(&t.edge_total[0..3], &[0, 0, 0]);
+        assert_eq!(&t.arrivals[a as usize * 3..a as usize * 3 + 3], &[1, 0, 1]);
+        assert_eq!(&t.arrivals[g as usize * 3..g as usize * 3 + 3], &[0, 0, 1]);
+        assert_eq!(t.arrivals_total(ROOT), 0);
+        // `count` leaves visits and Q to the backup.
+        assert_eq!((t.edge_n[e], t.edge_q[e]), (0, 0.0));
+        assert!(t.pooled.is_empty());
+    }
+
+    #[test]
+    fn count_pools_by_the_nodes_state_and_action_under_condition_state() {
+        let mut t = Tree::new(2, 3, 2, 3, 1.0, Condition::State, 1);
+        let (a, _) = t.child_or_insert(ROOT, 1, 0); // s1 —u1→ s0
+        let (g, _) = t.child_or_insert(ROOT, 1, 2); // s1 —u1→ GOAL
+        let (b, _) = t.child_or_insert(a, 0, 1); // s0 —u0→ s1
+        let (c, _) = t.child_or_insert(b, 1, 0); // s1 —u1→ s0, a second (s1, u1) edge
+        count(&mut t, ROOT, 1, 0, a, 2);
+        count(&mut t, ROOT, 1, 2, g, 2);
+        count(&mut t, a, 0, 1, b, 0);
+        count(&mut t, b, 1, 0, c, 0);
+        // (s1, u1) = root's edge + b's edge: totals [0, 0, 2] + [1, 0, 0].
+        let s1u1 = &t.pooled[&(1, 1)];
+        assert_eq!(s1u1.total, vec![1, 0, 2]);
+        assert_eq!(s1u1.by_outcome, BTreeMap::from([(0, vec![1, 0, 1]), (2, vec![0, 0, 1])]));
+        let s0u0 = &t.pooled[&(0, 0)];
+        assert_eq!((s0u0.total.clone(), s0u0.by_outcome.clone()), (vec![1, 0, 0], BTreeMap::from([(1, vec![1, 0, 0])])));
+        assert_eq!(t.pooled.len(), 2);
+        // The per-edge counts are kept as well.
+        let e = t.edge(ROOT, 1);
+        assert_eq!(&t.edge_total[e * 3..e * 3 + 3], &[0, 0, 2]);
+        assert_eq!(&t.arrivals[c as usize * 3..c as usize * 3 + 3], &[1, 0, 0]);
+    }
+
+    /// A deterministic two-state line that ignores θ: `step` (u0) from s costs s + 1 and moves to
+    /// s1; `finish` (u1) costs 6 and reaches GOAL (outcome 2).
+    struct Line;
+
+    impl Model for Line {
+        type State = u32;
+        fn actions(&self) -> &[&'static str] {
+            &["step", "finish"]
+        }
+        fn num_states(&self) -> u32 {
+            2
+        }
+        fn state_label(&self, s: u32) -> String {
+            format!("s{s}")
+        }
+        fn discretize(&self, x: &u32) -> u32 {
+            *x
+        }
+        fn initial(&self, _which: crate::scenario::Initial, _theta: f64, _rng: &mut Stream) -> u32 {
+            0
+        }
+        fn step(&self, _theta: f64, x: &u32, action: u32, _rng: &mut Stream) -> Transition<u32> {
+            match action {
+                0 => Transition { next: 1, outcome: Outcome::Running, cost: f64::from(x + 1) },
+                _ => Transition { next: *x, outcome: Outcome::Goal, cost: 6.0 },
+            }
+        }
+        fn draws_noise(&self) -> bool {
+            false
+        }
+    }
+
+    fn spec(depth: u32, simulations: u32, uct_c: f64) -> TreeSpec {
+        TreeSpec {
+            policy_set: "M".into(),
+            depth,
+            simulations,
+            uct_c,
+            dirichlet_e: 1.0,
+            condition: Condition::History,
+            leaf: LeafSpec::Bayes,
+        }
+    }
+
+    fn one_cell() -> (Prior, ThetaGrid) {
+        let prior = Prior::Points { points: vec![0.0], weights: vec![1.0] };
+        let grid = ThetaGrid::new(&[-1.0, 1.0], &prior);
+        (prior, grid)
+    }
+
+    /// (path, leaf value, total) of every simulation record.
+    fn simulations(buffer: &Buffer) -> Vec<(Vec<[u32; 2]>, f64, f64)> {
+        buffer
+            .items
+            .iter()
+            .map(|(topic, r)| match r {
+                Record::Simulation(s) if topic == "/plan/t/simulation" => (s.path.clone(), s.leaf_value, s.total),
+                other => panic!("unexpected record {topic}: {other:?}"),
+            })
+            .collect()
+    }
+
+    #[test]
+    fn search_backs_the_running_mean_of_the_cost_to_go_up_the_path() {
+        let (prior, grid) = one_cell();
+        // One cell, so every posterior is [1] and the Bayesian leaf is J[s]: J(s0) = 100, J(s1) = 2.
+        let j =
+            JTable { policy: "p".into(), cells: 1, states: 2, value: vec![100.0, 2.0], visits: vec![1, 1], fallback: 0.0, transitions: 0 };
+        let spec = spec(2, 5, 0.0);
+        let ticks = AtomicU64::new(0);
+        let tick = |n: u64| {
+            ticks.fetch_add(n, Ordering::Relaxed);
+        };
+        let input = SearchInput {
+            model: &Line,
+            name: "t",
+            spec: &spec,
+            prior: &prior,
+            theta_grid: &grid,
+            jtables: vec![&j],
+            rollout: None,
+            root: 0,
+            seed: 7,
+            tick: &tick,
+        };
+        let mut buffer = Buffer::new(Some(Level::Episodes));
+        let (tree, transitions) = search(&input, &mut buffer);
+        // c = 0 and D = 2. Edges are written (node, u); totals are leaf + costs from the bottom.
+        // k = 0: root u0 untried: cost 1 → s1, new node 1, leaf J(s1) = 2. total 2 + 1 = 3.
+        //        (0, u0): n 1, q = 0 + (3 − 0)/1 = 3.
+        // k = 1: root u1 untried: cost 6 → GOAL (node 2), leaf 0. total 6. (0, u1): n 1, q 6.
+        // k = 2: root argmin(3, 6) = u0 → node 1 (old); its u0 untried: cost 2 → s1, new node 3
+        //        at depth 2, leaf 2. (1, u0): total 2 + 2 = 4, n 1, q 4.
+        //        (0, u0): total 4 + 1 = 5, n 2, q = 3 + (5 − 3)/2 = 4.
+        // k = 3: root argmin(4, 6) = u0 → node 1; its u1 untried: cost 6 → GOAL (node 4), leaf 0.
+        //        (1, u1): total 6, n 1, q 6. (0, u0): total 6 + 1 = 7, n 3, q = 4 + (7 − 4)/3 = 5.
+        // k = 4: root argmin(5, 6) = u0 → node 1, argmin(4, 6) = u0 → node 3 (old) at depth D:
+        //        leaf J(s1) = 2, not expanded. (1, u0): total 4, n 2, q = 4 + (4 − 4)/2 = 4.
+        //        (0, u0): total 5, n 4, q = 5 + (5 − 5)/4 = 5.
+        assert_eq!(
+            simulations(&buffer),
+            vec![
+                (vec![[0, 1]], 2.0, 3.0),
+                (vec![[1, 2]], 0.0, 6.0),
+                (vec![[0, 1], [0, 1]], 2.0, 5.0),
+                (vec![[0, 1], [1, 2]], 0.0, 7.0),
+                (vec![[0, 1], [0, 1]], 2.0, 5.0),
+            ]
+        );
+        assert_eq!(tree.len(), 5);
+        assert_eq!(tree.path(3), vec![(0, 1), (0, 1)]);
+        assert_eq!(tree.path(4), vec![(0, 1), (1, 2)]);
+        // Edges: root = 0, 1; node 1 = 2, 3; nodes 2, 3, 4 were never left.
+        assert_eq!(tree.edge_n, vec![4, 1, 2, 1, 0, 0, 0, 0, 0, 0]);
+        assert_eq!(tree.edge_q, vec![5.0, 6.0, 4.0, 6.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
+        assert_eq!(tree.edge_total, tree.edge_n);
+        assert_eq!(tree.arrivals, vec![0, 4, 1, 2, 1]);
+        // Steps: 1 + 1 + 2 + 2 + 2; the Bayesian leaf simulates none.
+        assert_eq!(transitions, 8);
+        assert_eq!(ticks.load(Ordering::Relaxed), 5);
+    }
+
+    #[test]
+    fn the_bayesian_leaf_counts_the_current_sample() {
+        // Two θ points, one per cell, b0 = [1/2, 1/2]; Line ignores θ. One simulation: root u0 →
+        // new node 1 in s1, counted under the sample's cell c before the leaf is valued. With
+        // K = 4, e = 1: l_c = (1 + 1)/(4 + 1) = 2/5, the other cell's l = (1 + 0)/(4 + 0) = 1/4;
+        // posterior ∝ [2/5, 1/4] = [8/20, 5/20] → c: 8/13, other: 5/13.
+        // J(s1) = [0, 13] per cell: leaf = 13·5/13 = 5 if c = 0, 13·8/13 = 8 if c = 1 (the prior
+        // alone would give 6.5). Total = leaf + 1.
+        let prior = Prior::Points { points: vec![0.0, 1.0], weights: vec![1.0, 1.0] };
+        let grid = ThetaGrid::new(&[-0.5, 0.5, 1.5], &prior);
+        assert_eq!(grid.mass, vec![0.5, 0.5]);
+        let j = JTable {
+            policy: "p".into(),
+            cells: 2,
+            states: 2,
+            value: vec![0.0, 0.0, 0.0, 13.0],
+            visits: vec![1; 4],
+            fallback: 0.0,
+            transitions: 0,
+        };
+        let mut seen = [false; 2];
+        for seed in 0..8 {
+            let spec = spec(3, 1, 1.0);
+            let input = SearchInput {
+                model: &Line,
+                name: "t",
+                spec: &spec,
+                prior: &prior,
+                theta_grid: &grid,
+                jtables: vec![&j],
+                rollout: None,
+                root: 0,
+                seed,
+                tick: &|_| {},
+            };
+            let mut buffer = Buffer::new(Some(Level::Episodes));
+            let (tree, _) = search(&input, &mut buffer);
+            let Record::Simulation(sim) = &buffer.items[0].1 else { panic!("a simulation record") };
+            let c = sim.cell as usize;
+            assert_eq!(tree.arrivals[2 + c], 1);
+            let want = if c == 0 { 5.0 } else { 8.0 };
+            assert!((sim.leaf_value - want).abs() <= 1e-14, "seed {seed}, cell {c}: {}", sim.leaf_value);
+            assert_eq!(tree.edge_q[0], sim.leaf_value + 1.0);
+            seen[c] = true;
+        }
+        assert_eq!(seen, [true, true], "the seeds drew θ from both cells");
+    }
+
+    #[test]
+    fn a_rollout_leaf_adds_its_cost_and_its_steps() {
+        let (prior, grid) = one_cell();
+        // The rollout policy steps forever; capped at 3 steps from s1 it costs 3·2 = 6.
+        let stepper = Policy { name: "stepper".into(), source: PolicySource::Fixed, actions: vec![0, 0] };
+        let spec = spec(2, 3, 0.0);
+        let input = SearchInput {
+            model: &Line,
+            name: "t",
+            spec: &spec,
+            prior: &prior,
+            theta_grid: &grid,
+            jtables: vec![],
+            rollout: Some((&stepper, 3)),
+            root: 0,
+            seed: 1,
+            tick: &|_| {},
+        };
+        let mut buffer = Buffer::new(Some(Level::Episodes));
+        let (tree, transitions) = search(&input, &mut buffer);
+        // k = 0: u0 (cost 1) → new node, rollout 6: total 7. k = 1: u1 → GOAL: total 6.
+        // k = 2: argmin(7, 6) = u1 → GOAL again: (0, u1) q = 6 + (6 − 6)/2 = 6.
+        assert_eq!(simulations(&buffer), vec![(vec![[0, 1]], 6.0, 7.0), (vec![[1, 2]], 0.0, 6.0), (vec![[1, 2]], 0.0, 6.0)]);
+        assert_eq!((tree.edge_n[0], tree.edge_q[0], tree.edge_n[1], tree.edge_q[1]), (1, 7.0, 2, 6.0));
+        // Steps: (1 + 3 rollout) + 1 + 1.
+        assert_eq!(transitions, 6);
+    }
+}

@@ -159,3 +159,99 @@ impl Tree {
         self.arrivals[node as usize * c..(node as usize + 1) * c].iter().sum()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// 3 actions, 2 θ cells, 2 running states (outcomes 2 = GOAL, 3 = OUTSIDE), D = 4.
+    fn tree() -> Tree {
+        Tree::new(3, 2, 2, 4, 1.0, Condition::History, 1)
+    }
+
+    #[test]
+    fn a_new_tree_is_its_root() {
+        let t = tree();
+        assert_eq!((t.len(), t.outcomes), (1, 4));
+        assert_eq!((t.parent[0], t.action[0], t.outcome[0], t.depth[0]), (ROOT, NO_ACTION, 1, 0));
+        // Per node: cells arrivals; per edge (node·A + u): A counts, A·cells totals, A child lists.
+        assert_eq!((t.arrivals.len(), t.edge_n.len(), t.edge_q.len(), t.edge_total.len(), t.children.len()), (2, 3, 3, 6, 3));
+        assert_eq!(t.path(ROOT), vec![]);
+        assert_eq!(t.greedy(ROOT), None);
+    }
+
+    #[test]
+    fn children_are_numbered_in_creation_order_and_kept_sorted_by_outcome() {
+        let mut t = tree();
+        // Created in the order outcome 3, 0, 2 under (root, u = 1), then (root, u = 0) → 1.
+        assert_eq!(t.child_or_insert(ROOT, 1, 3), (1, true));
+        assert_eq!(t.child_or_insert(ROOT, 1, 0), (2, true));
+        assert_eq!(t.child_or_insert(ROOT, 1, 2), (3, true));
+        assert_eq!(t.child_or_insert(ROOT, 0, 1), (4, true));
+        // Existing children are found, not duplicated.
+        assert_eq!(t.child_or_insert(ROOT, 1, 0), (2, false));
+        assert_eq!(t.child_or_insert(ROOT, 1, 3), (1, false));
+        assert_eq!(t.len(), 5);
+        assert_eq!(t.children[t.edge(ROOT, 1)], vec![(0, 2), (2, 3), (3, 1)]);
+        assert_eq!(t.children[t.edge(ROOT, 0)], vec![(1, 4)]);
+        assert_eq!(t.children[t.edge(ROOT, 2)], vec![]);
+        assert_eq!(t.parent, vec![ROOT, 0, 0, 0, 0]);
+        assert_eq!(t.action, vec![NO_ACTION, 1, 1, 1, 0]);
+        assert_eq!(t.outcome, vec![1, 3, 0, 2, 1]);
+        assert_eq!(t.depth, vec![0, 1, 1, 1, 1]);
+        assert_eq!((t.child(ROOT, 1, 2), t.child(ROOT, 1, 1), t.child(ROOT, 2, 0)), (Some(3), None, None));
+        // Outcomes ≥ states (2) are terminal: GOAL (node 3) and OUTSIDE (node 1).
+        assert_eq!((0..5).map(|n| t.is_terminal(n)).collect::<Vec<_>>(), vec![false, true, false, true, false]);
+        // A grandchild: edge (node 2, u = 2) is 2·3 + 2 = 8; its depth is 2.
+        assert_eq!(t.edge(2, 2), 8);
+        assert_eq!(t.child_or_insert(2, 2, 1), (5, true));
+        assert_eq!((t.parent[5], t.depth[5]), (2, 2));
+        // Six nodes: 6·2 arrivals, 6·3 edges, 6·3·2 edge totals.
+        assert_eq!((t.arrivals.len(), t.edge_n.len(), t.edge_total.len(), t.children.len()), (12, 18, 36, 18));
+    }
+
+    #[test]
+    fn path_lists_action_outcome_pairs_from_the_root() {
+        let mut t = tree();
+        let (a, _) = t.child_or_insert(ROOT, 2, 0);
+        let (b, _) = t.child_or_insert(a, 0, 1);
+        let (c, _) = t.child_or_insert(b, 1, 3);
+        let (side, _) = t.child_or_insert(a, 1, 1);
+        assert_eq!(t.path(a), vec![(2, 0)]);
+        assert_eq!(t.path(c), vec![(2, 0), (0, 1), (1, 3)]);
+        assert_eq!(t.path(side), vec![(2, 0), (1, 1)]);
+        assert_eq!(t.depth[c as usize], 3);
+    }
+
+    #[test]
+    fn greedy_is_the_least_q_over_tried_actions_lowest_index_on_ties() {
+        let mut t = tree();
+        // Untried edges keep q = 0, which would win if they were not skipped.
+        t.edge_n[2] = 1;
+        t.edge_q[2] = 5.0;
+        assert_eq!(t.greedy(ROOT), Some(2));
+        t.edge_n[1] = 4;
+        t.edge_q[1] = 7.0;
+        assert_eq!(t.greedy(ROOT), Some(2));
+        // An exact tie between u = 1 and u = 2 goes to u = 1.
+        t.edge_q[1] = 5.0;
+        assert_eq!(t.greedy(ROOT), Some(1));
+        t.edge_n[0] = 1;
+        t.edge_q[0] = 5.0;
+        assert_eq!(t.greedy(ROOT), Some(0));
+        t.edge_q[0] = 5.5;
+        assert_eq!(t.greedy(ROOT), Some(1));
+        t.edge_q[2] = -1.0;
+        assert_eq!(t.greedy(ROOT), Some(2));
+        assert_eq!(t.visits(ROOT), 6);
+    }
+
+    #[test]
+    fn arrivals_total_sums_a_nodes_cells() {
+        let mut t = tree();
+        let (a, _) = t.child_or_insert(ROOT, 0, 0);
+        t.arrivals[a as usize * 2] = 3;
+        t.arrivals[a as usize * 2 + 1] = 4;
+        assert_eq!((t.arrivals_total(ROOT), t.arrivals_total(a)), (0, 7));
+    }
+}
