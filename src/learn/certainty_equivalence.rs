@@ -94,9 +94,10 @@ mod tests {
         ce.episode_end(&mut q, 0, false);
         assert_eq!(q.value(1, 0), 1.0);
         assert_eq!(q.value(0, 0), 2.0);
-        // Unvisited (0, 1) stays optimistic; (1, 1) = 1 + Q*(0) = 3.
+        // Unvisited (0, 1) stays optimistic at 0, so (1, 1) = c̄ + (3/3)·min_u Q(0, u)
+        // = 1 + 1·min(Q(0, 0) = 2, Q(0, 1) = 0) = 1 + 0 = 1 (every step exact in f64).
         assert_eq!(q.value(0, 1), 0.0);
-        assert!((q.value(1, 1) - 1.0).abs() < 1e-9, "min over s0's actions includes the unvisited 0: {}", q.value(1, 1));
+        assert_eq!(q.value(1, 1), 1.0, "min over s0's actions includes the unvisited 0");
         assert_eq!(q.best_action(1), 0);
     }
 }
