@@ -53,7 +53,7 @@ fn python_count(file: &Path) -> Option<u64> {
 fn killed_runs_keep_every_flushed_episode() {
     let dir = std::env::temp_dir().join(format!("tenon-kill-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
-    let (mut kills, mut lost_episodes, mut finished_first, mut python_checked, mut replayed) = (0, 0u64, 0, 0, 0);
+    let (mut kills, mut flushed_episodes, mut finished_first, mut python_checked, mut replayed) = (0, 0u64, 0, 0, 0);
     for (scenario, count) in PLAN {
         let sdir = dir.join(scenario);
         std::fs::create_dir_all(&sdir).unwrap();
@@ -101,8 +101,10 @@ fn killed_runs_keep_every_flushed_episode() {
                 );
             }
             let flushed = last_flush(&trace) as usize;
-            lost_episodes += full[readable.min(flushed)..flushed].iter().filter(|m| m.topic.ends_with("/episode")).count() as u64;
             assert!(readable >= flushed, "{scenario} kill {i}: {flushed} messages were flushed, only {readable} are readable");
+            // So every flushed message, episodes included, is readable and equal to the complete
+            // run's. Count the flushed episodes to show the kills landed where there were some.
+            flushed_episodes += full[..flushed].iter().filter(|m| m.topic.ends_with("/episode")).count() as u64;
             if let Some(n) = python_count(&part) {
                 assert_eq!(n, readable as u64, "{scenario} kill {i}: the Python reader disagrees");
                 python_checked += 1;
@@ -123,9 +125,11 @@ fn killed_runs_keep_every_flushed_episode() {
         }
     }
     println!(
-        "kills: {kills} (plus {finished_first} runs that finished first); lost flushed episodes: {lost_episodes}; Python reader checked {python_checked}; partial files replayed bit-exact: {replayed}"
+        "kills: {kills} (plus {finished_first} runs that finished first); flushed episodes kept: {flushed_episodes}; Python reader checked {python_checked}; partial files replayed bit-exact: {replayed}"
     );
-    assert_eq!(lost_episodes, 0);
+    // Not vacuous: had no kill landed after an episode was flushed (or had the recorder stopped
+    // flushing before the end), `readable >= flushed` would hold with flushed = 0 every time.
+    assert!(flushed_episodes > 0, "no kill landed after an episode was flushed: nothing about episodes was checked");
     assert!(kills >= 20, "only {kills} kills landed inside a run");
     let _ = std::fs::remove_dir_all(&dir);
 }
