@@ -339,6 +339,35 @@ impl<T: Recorder + ?Sized> RecordExt for T {
     }
 }
 
+/// Keeps messages in memory, in push order, up to a level (tests and tools that want the
+/// records without a file).
+#[derive(Debug)]
+pub struct Buffer {
+    pub level: Level,
+    pub messages: Vec<Message>,
+}
+
+impl Buffer {
+    pub fn new(level: Level) -> Buffer {
+        Buffer { level, messages: Vec::new() }
+    }
+
+    /// The messages of `topic`, decoded.
+    pub fn records<R: Record>(&self, topic: &Topic) -> Vec<R> {
+        let decode = |m: &Message| serde_json::from_slice(&m.json).expect("a buffer holds what was pushed");
+        self.messages.iter().filter(|m| m.topic == *topic).map(decode).collect()
+    }
+}
+
+impl Recorder for Buffer {
+    fn wants(&self, level: Level) -> bool {
+        level <= self.level
+    }
+    fn push(&mut self, message: Message) {
+        self.messages.push(message);
+    }
+}
+
 /// Keeps nothing: a run with logging off.
 pub struct NullRecorder;
 
