@@ -1,4 +1,5 @@
-//! What a run leaves for people and for CI: Table 1, timings, digests and golden files. Nothing
+//! What a run leaves for people and for CI: Table 1, timings, figures, digests, golden files and
+//! views of logged trees. Nothing
 //! here recomputes a result; it formats what the stages produced (or what the log holds).
 
 mod figure1;
@@ -8,6 +9,7 @@ mod golden;
 mod raster;
 mod shape;
 mod table1;
+mod tree_view;
 
 pub use figure1::{Panel, figure1_png, figure1_svg};
 pub use figure2::{PALETTE, Series, figure2_png, figure2_svg, parse_colour};
@@ -15,3 +17,4 @@ pub use files::{figure2_series, table_rows, write_atomic, write_atomic_bytes, wr
 pub use golden::{GOLDEN_ENV, check_golden, golden_summary};
 pub use shape::shape_targets;
 pub use table1::{TableRow, learner_of, table1, timings_md};
+pub use tree_view::{ActionView, CellView, LeafView, LoggedTree, NodeView, Selection};

@@ -1,0 +1,239 @@
+//! A logged search tree, inspected offline: select a node by its readable path, or the most
+//! visited nodes where the leaf rule picks a given policy, and describe each node (visits, Q per
+//! action, the posterior over θ cells, the leaf's pick) as a typed view that the text, JSON and
+//! DOT printers of `tenon tree` share.
+
+use crate::error::{Error, Result};
+use crate::grid::ThetaGrid;
+use crate::learn::JTable;
+use crate::log::RunLog;
+use crate::model::{Model, outcome_label};
+use crate::plan::{ROOT, Tree, best_policy, posterior};
+use crate::scenario::Scenario;
+use serde::Serialize;
+
+/// One edge of a described node.
+#[derive(Clone, Debug, Serialize)]
+pub struct ActionView {
+    pub action: String,
+    pub n: u32,
+    pub q: f64,
+    pub children: usize,
+}
+
+/// The posterior mass of one θ cell [low, high).
+#[derive(Clone, Debug, Serialize)]
+pub struct CellView {
+    pub low: f64,
+    pub high: f64,
+    pub p: f64,
+}
+
+/// The leaf rule's pick at a node: the policy of M and its expected J.
+#[derive(Clone, Debug, Serialize)]
+pub struct LeafView {
+    pub policy: String,
+    pub value: f64,
+}
+
+/// One node, described.
+#[derive(Clone, Debug, Serialize)]
+pub struct NodeView {
+    pub id: u32,
+    pub parent: Option<u32>,
+    /// The action from the parent.
+    pub via: Option<String>,
+    /// action,outcome,… from the root (empty at the root).
+    pub path: String,
+    pub depth: u32,
+    pub state: String,
+    /// Simulations through the node's edges.
+    pub n: u32,
+    pub arrivals: u32,
+    pub greedy: Option<String>,
+    pub actions: Vec<ActionView>,
+    pub posterior: Vec<CellView>,
+    /// `None` for terminal nodes and rollout-leaf trees.
+    pub leaf: Option<LeafView>,
+}
+
+/// A tree from a run log with what it takes to evaluate its leaf rule.
+pub struct LoggedTree {
+    pub name: String,
+    pub tree: Tree,
+    /// The policy set's name, its policies' names and J tables (no J tables for a rollout leaf).
+    pub set_name: String,
+    pub set: Vec<String>,
+    pub jtables: Vec<JTable>,
+    pub grid: ThetaGrid,
+}
+
+/// What to show of a tree.
+pub enum Selection<'a> {
+    /// The node at `path` (`None`: the root) and `depth` levels below it, the `top` most visited
+    /// children of each node.
+    Subtree { path: Option<&'a str>, depth: u32, top: Option<usize> },
+    /// The `top` most visited nodes where the leaf rule picks `policy`.
+    LeafPicks { policy: &'a str, top: usize },
+}
+
+impl LoggedTree {
+    /// Tree `name` of the run (default: the first tree Table 1 evaluates, else the first by name).
+    pub fn read<M: Model>(model: &M, log: &RunLog, scenario: &Scenario, name: Option<&str>) -> Result<LoggedTree> {
+        let name = match name {
+            Some(n) => n.to_string(),
+            None => scenario
+                .evaluation
+                .policies
+                .iter()
+                .find(|p| scenario.trees.contains_key(*p))
+                .or_else(|| scenario.trees.keys().next())
+                .cloned()
+                .ok_or_else(|| Error::Usage("the run has no trees".into()))?,
+        };
+        let tree = log.tree(scenario, model.num_states(), &name)?;
+        let spec = &scenario.trees[&name];
+        let set = scenario.policy_sets[&spec.policy_set].clone();
+        let jtables = match spec.rollout() {
+            None => set.iter().map(|p| log.jtable(p)).collect::<Result<Vec<_>>>()?,
+            Some(_) => Vec::new(),
+        };
+        Ok(LoggedTree { name, tree, set_name: spec.policy_set.clone(), set, jtables, grid: ThetaGrid::of(&scenario.theta) })
+    }
+
+    /// The leaf rule's pick at `node`, for a Bayesian-leaf tree and a non-terminal node.
+    fn leaf(&self, node: u32, belief: &[f64]) -> Option<LeafView> {
+        if self.jtables.is_empty() || self.tree.is_terminal(node) {
+            return None;
+        }
+        let refs: Vec<&JTable> = self.jtables.iter().collect();
+        let choice = best_policy(belief, &refs, self.tree.outcome[node as usize]);
+        Some(LeafView { policy: self.set[choice.policy].clone(), value: choice.value })
+    }
+
+    /// The selected nodes, described, in display order.
+    pub fn select<M: Model>(&self, model: &M, selection: &Selection<'_>) -> Result<Vec<NodeView>> {
+        let tree = &self.tree;
+        let nodes = match *selection {
+            Selection::Subtree { path, depth, top } => {
+                let mut nodes = Vec::new();
+                collect(tree, resolve(model, tree, path)?, depth, top, &mut nodes);
+                nodes
+            }
+            Selection::LeafPicks { policy, top } => {
+                if !self.set.iter().any(|p| p == policy) {
+                    return Err(Error::Usage(format!(
+                        "--leaf-picks: expected a policy of {} ({}), found `{policy}`",
+                        self.set_name,
+                        self.set.join(", ")
+                    )));
+                }
+                if self.jtables.is_empty() {
+                    return Err(Error::Usage(format!("--leaf-picks: tree `{}` has a rollout leaf, not the Bayesian leaf rule", self.name)));
+                }
+                let mut found: Vec<(u32, u32)> = (0..tree.len())
+                    .filter(|n| self.leaf(*n, &posterior(tree, &self.grid.mass, *n)).is_some_and(|l| l.policy == policy))
+                    .map(|n| (tree.visits(n) + tree.arrivals_total(n), n))
+                    .collect();
+                found.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
+                found.into_iter().take(top).map(|(_, n)| n).collect()
+            }
+        };
+        Ok(nodes.into_iter().map(|n| self.describe(model, n)).collect())
+    }
+
+    fn describe<M: Model>(&self, model: &M, node: u32) -> NodeView {
+        let (tree, grid) = (&self.tree, &self.grid);
+        let action = |u: u32| model.actions()[u as usize].to_string();
+        let belief = posterior(tree, &grid.mass, node);
+        let path: Vec<String> = tree.path(node).iter().map(|(u, o)| format!("{},{}", action(*u), outcome_label(model, *o))).collect();
+        NodeView {
+            id: node,
+            parent: (node != ROOT).then(|| tree.parent[node as usize]),
+            via: (node != ROOT).then(|| action(tree.action[node as usize])),
+            path: path.join(","),
+            depth: tree.depth[node as usize],
+            state: outcome_label(model, tree.outcome[node as usize]),
+            n: tree.visits(node),
+            arrivals: tree.arrivals_total(node),
+            greedy: tree.greedy(node).map(action),
+            actions: (0..tree.actions)
+                .map(|u| {
+                    let e = tree.edge(node, u);
+                    ActionView { action: action(u), n: tree.edge_n[e], q: tree.edge_q[e], children: tree.children[e].len() }
+                })
+                .collect(),
+            posterior: belief.iter().enumerate().map(|(i, p)| CellView { low: grid.edges[i], high: grid.edges[i + 1], p: *p }).collect(),
+            leaf: self.leaf(node, &belief),
+        }
+    }
+}
+
+/// The node at a readable path (action,outcome,… with outcomes as printed), or the root.
+fn resolve<M: Model>(model: &M, tree: &Tree, path: Option<&str>) -> Result<u32> {
+    let Some(path) = path.filter(|p| !p.is_empty()) else { return Ok(ROOT) };
+    let parts = split_path(path);
+    let mut node = ROOT;
+    for pair in parts.chunks(2) {
+        let action = model
+            .actions()
+            .iter()
+            .position(|a| *a == pair[0])
+            .ok_or_else(|| Error::Usage(format!("--path: expected an action ({}), found `{}`", model.actions().join(", "), pair[0])))?
+            as u32;
+        let Some(label) = pair.get(1) else {
+            return Err(Error::Usage(format!("--path: `{}` needs the outcome that followed it", pair[0])));
+        };
+        let kids = &tree.children[tree.edge(node, action)];
+        let found = kids.iter().find(|(o, _)| outcome_label(model, *o) == *label);
+        node = match found {
+            Some((_, child)) => *child,
+            None => {
+                let known: Vec<String> = kids.iter().map(|(o, _)| outcome_label(model, *o)).collect();
+                return Err(Error::Usage(format!("--path: after `{}` expected one of [{}], found `{label}`", pair[0], known.join(", "))));
+            }
+        };
+    }
+    Ok(node)
+}
+
+/// Splits `a,(1,2),b,GOAL` at the commas outside parentheses.
+fn split_path(path: &str) -> Vec<&str> {
+    let (mut parts, mut depth, mut start) = (Vec::new(), 0i32, 0);
+    for (i, c) in path.char_indices() {
+        match c {
+            '(' => depth += 1,
+            ')' => depth -= 1,
+            ',' if depth == 0 => {
+                parts.push(path[start..i].trim());
+                start = i + 1;
+            }
+            _ => {}
+        }
+    }
+    parts.push(path[start..].trim());
+    parts
+}
+
+fn collect(tree: &Tree, node: u32, depth: u32, top: Option<usize>, out: &mut Vec<u32>) {
+    out.push(node);
+    if depth == 0 {
+        return;
+    }
+    let mut kids: Vec<(u32, u32)> = (0..tree.actions)
+        .flat_map(|u| tree.children[tree.edge(node, u)].iter().map(|(_, c)| (tree.visits(*c) + tree.arrivals_total(*c), *c)))
+        .collect();
+    kids.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
+    for (_, child) in kids.into_iter().take(top.unwrap_or(usize::MAX)) {
+        collect(tree, child, depth - 1, top, out);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn paths_split_at_commas_outside_state_tuples() {
+        assert_eq!(super::split_path("left, (4,5,5,1,0,2),cw,GOAL"), ["left", "(4,5,5,1,0,2)", "cw", "GOAL"]);
+        assert_eq!(super::split_path("listen,heard-left"), ["listen", "heard-left"]);
+    }
+}
