@@ -205,6 +205,7 @@ impl Topic {
 }
 
 /// A record type: one struct per channel kind, with its JSON Schema derived from the struct.
+/// The kinds are assigned, beside the schemas, in `log/schemas.rs`.
 pub trait Record: Serialize + DeserializeOwned + JsonSchema {
     const KIND: Kind;
 }
@@ -230,10 +231,6 @@ pub struct EpisodeRecord {
     pub policy_changes: Option<u32>,
 }
 
-impl Record for EpisodeRecord {
-    const KIND: Kind = Kind::Episode;
-}
-
 /// One transition, in discrete terms plus the continuous state after it.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct TransitionRecord {
@@ -248,10 +245,6 @@ pub struct TransitionRecord {
     pub state: serde_json::Value,
 }
 
-impl Record for TransitionRecord {
-    const KIND: Kind = Kind::Transition;
-}
-
 /// One tree simulation.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct SimulationRecord {
@@ -264,10 +257,6 @@ pub struct SimulationRecord {
     pub total: f64,
 }
 
-impl Record for SimulationRecord {
-    const KIND: Kind = Kind::Simulation;
-}
-
 /// A stage's digest, logged the moment it is known.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct DigestRecord {
@@ -278,18 +267,10 @@ pub struct DigestRecord {
     pub blake3: String,
 }
 
-impl Record for DigestRecord {
-    const KIND: Kind = Kind::Digest;
-}
-
 /// The writer's closing record: tenon's own message count per channel.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct RunSummaryRecord {
     pub message_counts: std::collections::BTreeMap<String, u64>,
-}
-
-impl Record for RunSummaryRecord {
-    const KIND: Kind = Kind::RunSummary;
 }
 
 /// A record as it travels to the log: its topic and its JSON bytes.

@@ -63,10 +63,7 @@ fn text(d: &RunDiff) -> String {
             let _ = writeln!(s, "transitions/episodes: the logged ones are identical");
         }
     }
-    let quiet_trees: Vec<&str> = d.trees.iter().filter(|t| t.unchanged()).map(|t| t.tree.as_str()).collect();
-    if !quiet_trees.is_empty() {
-        let _ = writeln!(s, "trees unchanged: {}", quiet_trees.join(", "));
-    }
+    unchanged(&mut s, "trees", d.trees.iter().filter(|t| t.unchanged()).map(|t| t.tree.as_str()));
     for t in d.trees.iter().filter(|t| !t.unchanged()) {
         let _ = writeln!(
             s,
@@ -86,10 +83,7 @@ fn text(d: &RunDiff) -> String {
             let _ = writeln!(s, "  largest Q change: {} at {}: {:.4} -> {:.4}", c.action, c.path, c.a, c.b);
         }
     }
-    let quiet_rows: Vec<&str> = d.evals.iter().filter(|e| e.unchanged()).map(|e| e.policy.as_str()).collect();
-    if !quiet_rows.is_empty() {
-        let _ = writeln!(s, "evaluation unchanged: {}", quiet_rows.join(", "));
-    }
+    unchanged(&mut s, "evaluation", d.evals.iter().filter(|e| e.unchanged()).map(|e| e.policy.as_str()));
     for e in d.evals.iter().filter(|e| !e.unchanged()) {
         let _ = writeln!(
             s,
@@ -119,4 +113,12 @@ fn text(d: &RunDiff) -> String {
         let _ = writeln!(s, "note: {n}");
     }
     s
+}
+
+/// One line naming every unchanged tree or row, if there are any.
+fn unchanged<'a>(s: &mut String, what: &str, names: impl Iterator<Item = &'a str>) {
+    let names: Vec<&str> = names.collect();
+    if !names.is_empty() {
+        let _ = writeln!(s, "{what} unchanged: {}", names.join(", "));
+    }
 }

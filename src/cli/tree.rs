@@ -73,9 +73,11 @@ impl WithModel for View<'_> {
         };
         let nodes = logged.select(model, &selection)?;
         Ok(match self.args.format {
-            Format::Json => serde_json::to_string_pretty(&serde_json::json!({ "tree": logged.name, "nodes": nodes })).expect("json") + "\n",
-            Format::Text => text(&logged.name, &nodes),
-            Format::Dot => dot(&logged.name, &nodes),
+            Format::Json => {
+                serde_json::to_string_pretty(&serde_json::json!({ "tree": logged.name(), "nodes": nodes })).expect("json") + "\n"
+            }
+            Format::Text => text(logged.name(), &nodes),
+            Format::Dot => dot(logged.name(), &nodes),
         })
     }
 }

@@ -44,10 +44,6 @@ pub struct BinTally {
     pub mean_cost: f64,
 }
 
-impl crate::record::Record for Tally {
-    const KIND: crate::record::Kind = crate::record::Kind::Tally;
-}
-
 fn mean(sum: f64, n: u32) -> f64 {
     if n == 0 { 0.0 } else { sum / f64::from(n) }
 }

@@ -99,10 +99,6 @@ pub struct JTableRow {
     pub visits: Vec<u32>,
 }
 
-impl crate::record::Record for JTableRow {
-    const KIND: crate::record::Kind = crate::record::Kind::JtableRow;
-}
-
 /// What a J table is estimated from.
 pub struct JTableInput<'a, M: Model> {
     pub model: &'a M,

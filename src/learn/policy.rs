@@ -30,10 +30,6 @@ pub struct Policy {
     pub actions: Vec<u32>,
 }
 
-impl crate::record::Record for Policy {
-    const KIND: crate::record::Kind = crate::record::Kind::Policy;
-}
-
 impl Policy {
     pub fn act(&self, s: u32) -> u32 {
         self.actions[s as usize]

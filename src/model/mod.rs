@@ -182,46 +182,44 @@ pub fn check(scenario: &Scenario) -> Result<(), Invalid> {
 
 /// The peg model's own checks: positive sizes, masses, stiffnesses and times; a six-axis grid.
 fn check_peg(p: &crate::scenario::PegParams, scenario: &Scenario) -> Result<(), Invalid> {
-    let positive = [
-        ("peg_width_m", p.peg_width_m),
-        ("peg_length_m", p.peg_length_m),
-        ("clearance_m", p.clearance_m),
-        ("hole_depth_m", p.hole_depth_m),
-        ("block_width_m", p.block_width_m),
-        ("block_height_m", p.block_height_m),
-        ("peg_mass_kg", p.peg_mass_kg),
-        ("wrist_stiffness_n_per_m", p.wrist_stiffness_n_per_m),
-        ("wrist_angular_stiffness_n_m_per_rad", p.wrist_angular_stiffness_n_m_per_rad),
-        ("dt_s", p.dt_s),
-        ("length_unit_m", p.length_unit_m),
-        ("contact_frequency_hz", p.contact_frequency_hz),
-        ("ramp_s", p.ramp_s),
-        ("hold_cap_s", p.hold_cap_s),
-        ("rest_linear_m_per_s", p.rest_linear_m_per_s),
-        ("rest_angular_rad_per_s", p.rest_angular_rad_per_s),
+    // (field, value, whether 0 is allowed): sizes, masses, stiffnesses and times are positive;
+    // the chamfer, friction, damping and the hang time may be 0.
+    let bounded = [
+        ("peg_width_m", p.peg_width_m, false),
+        ("peg_length_m", p.peg_length_m, false),
+        ("clearance_m", p.clearance_m, false),
+        ("hole_depth_m", p.hole_depth_m, false),
+        ("block_width_m", p.block_width_m, false),
+        ("block_height_m", p.block_height_m, false),
+        ("peg_mass_kg", p.peg_mass_kg, false),
+        ("wrist_stiffness_n_per_m", p.wrist_stiffness_n_per_m, false),
+        ("wrist_angular_stiffness_n_m_per_rad", p.wrist_angular_stiffness_n_m_per_rad, false),
+        ("dt_s", p.dt_s, false),
+        ("length_unit_m", p.length_unit_m, false),
+        ("contact_frequency_hz", p.contact_frequency_hz, false),
+        ("ramp_s", p.ramp_s, false),
+        ("hold_cap_s", p.hold_cap_s, false),
+        ("rest_linear_m_per_s", p.rest_linear_m_per_s, false),
+        ("rest_angular_rad_per_s", p.rest_angular_rad_per_s, false),
+        ("chamfer_m", p.chamfer_m, true),
+        ("friction", p.friction, true),
+        ("wrist_damping_n_s_per_m", p.wrist_damping_n_s_per_m, true),
+        ("wrist_angular_damping_n_m_s_per_rad", p.wrist_angular_damping_n_m_s_per_rad, true),
+        ("hang_s", p.hang_s, true),
     ];
-    for (name, value) in positive {
-        if !(value.is_finite() && value > 0.0) {
-            return Err(Invalid::at(&format!("model.{name}"), "a positive number", value.to_string()));
-        }
-    }
-    let non_negative = [
-        ("chamfer_m", p.chamfer_m),
-        ("friction", p.friction),
-        ("wrist_damping_n_s_per_m", p.wrist_damping_n_s_per_m),
-        ("wrist_angular_damping_n_m_s_per_rad", p.wrist_angular_damping_n_m_s_per_rad),
-        ("hang_s", p.hang_s),
-    ];
-    for (name, value) in non_negative {
-        if !(value.is_finite() && value >= 0.0) {
-            return Err(Invalid::at(&format!("model.{name}"), "a non-negative number", value.to_string()));
+    for (name, value, zero_ok) in bounded {
+        if !(value.is_finite() && (value > 0.0 || (zero_ok && value == 0.0))) {
+            let expected = if zero_ok { "a non-negative number" } else { "a positive number" };
+            return Err(Invalid::at(&format!("model.{name}"), expected, value.to_string()));
         }
     }
     if p.chamfer_m >= p.hole_depth_m || p.hole_depth_m >= p.block_height_m {
         return Err(Invalid::at("model.hole_depth_m", "chamfer < hole depth < block height", p.hole_depth_m.to_string()));
     }
-    if p.solver_iterations == 0 || p.rest_steps == 0 {
-        return Err(Invalid::at("model.solver_iterations", "positive solver iterations and rest steps", "0"));
+    for (name, value) in [("solver_iterations", p.solver_iterations), ("rest_steps", p.rest_steps)] {
+        if value == 0 {
+            return Err(Invalid::at(&format!("model.{name}"), "a positive count", "0"));
+        }
     }
     if !(0.0..=1.0).contains(&p.train_start_probability) {
         return Err(Invalid::at("model.train_start_probability", "a probability in [0, 1]", p.train_start_probability.to_string()));

@@ -302,6 +302,21 @@ mod tests {
         (prior, grid)
     }
 
+    /// `search` on the test model from s0, with its simulation records.
+    fn grow(
+        spec: &TreeSpec,
+        (prior, grid): (&Prior, &ThetaGrid),
+        jtables: Vec<&JTable>,
+        rollout: Option<(&Policy, u32)>,
+        seed: u64,
+        tick: crate::learn::Tick<'_>,
+    ) -> (Tree, u64, Buffer) {
+        let input = SearchInput { model: &Line, name: "t", spec, prior, theta_grid: grid, jtables, rollout, root: 0, seed, tick };
+        let mut buffer = Buffer::new(Level::Episodes);
+        let (tree, transitions) = search(&input, &mut buffer);
+        (tree, transitions, buffer)
+    }
+
     /// (path, leaf value, total) of every simulation record.
     fn simulations(buffer: &Buffer) -> Vec<(Vec<[u32; 2]>, f64, f64)> {
         assert!(buffer.messages.iter().all(|m| m.topic == Topic::simulation("t")), "only simulation records");
@@ -319,20 +334,7 @@ mod tests {
         let tick = |n: u64| {
             ticks.fetch_add(n, Ordering::Relaxed);
         };
-        let input = SearchInput {
-            model: &Line,
-            name: "t",
-            spec: &spec,
-            prior: &prior,
-            theta_grid: &grid,
-            jtables: vec![&j],
-            rollout: None,
-            root: 0,
-            seed: 7,
-            tick: &tick,
-        };
-        let mut buffer = Buffer::new(Level::Episodes);
-        let (tree, transitions) = search(&input, &mut buffer);
+        let (tree, transitions, buffer) = grow(&spec, (&prior, &grid), vec![&j], None, 7, &tick);
         // c = 0 and D = 2. Edges are written (node, u); totals are leaf + costs from the bottom.
         // k = 0: root u0 untried: cost 1 → s1, new node 1, leaf J(s1) = 2. total 2 + 1 = 3.
         //        (0, u0): n 1, q = 0 + (3 − 0)/1 = 3.
@@ -391,20 +393,7 @@ mod tests {
         let mut seen = [false; 2];
         for seed in 0..8 {
             let spec = spec(3, 1, 1.0);
-            let input = SearchInput {
-                model: &Line,
-                name: "t",
-                spec: &spec,
-                prior: &prior,
-                theta_grid: &grid,
-                jtables: vec![&j],
-                rollout: None,
-                root: 0,
-                seed,
-                tick: &|_| {},
-            };
-            let mut buffer = Buffer::new(Level::Episodes);
-            let (tree, _) = search(&input, &mut buffer);
+            let (tree, _, buffer) = grow(&spec, (&prior, &grid), vec![&j], None, seed, &|_| {});
             let sim = &buffer.records::<SimulationRecord>(&Topic::simulation("t"))[0];
             let c = sim.cell as usize;
             assert_eq!(tree.arrivals[2 + c], 1);
@@ -422,20 +411,7 @@ mod tests {
         // The rollout policy steps forever; capped at 3 steps from s1 it costs 3·2 = 6.
         let stepper = Policy { name: "stepper".into(), source: PolicySource::Fixed, actions: vec![0, 0] };
         let spec = spec(2, 3, 0.0);
-        let input = SearchInput {
-            model: &Line,
-            name: "t",
-            spec: &spec,
-            prior: &prior,
-            theta_grid: &grid,
-            jtables: vec![],
-            rollout: Some((&stepper, 3)),
-            root: 0,
-            seed: 1,
-            tick: &|_| {},
-        };
-        let mut buffer = Buffer::new(Level::Episodes);
-        let (tree, transitions) = search(&input, &mut buffer);
+        let (tree, transitions, buffer) = grow(&spec, (&prior, &grid), vec![], Some((&stepper, 3)), 1, &|_| {});
         // k = 0: u0 (cost 1) → new node, rollout 6: total 7. k = 1: u1 → GOAL: total 6.
         // k = 2: argmin(7, 6) = u1 → GOAL again: (0, u1) q = 6 + (6 − 6)/2 = 6.
         assert_eq!(simulations(&buffer), vec![(vec![[0, 1]], 6.0, 7.0), (vec![[1, 2]], 0.0, 6.0), (vec![[1, 2]], 0.0, 6.0)]);

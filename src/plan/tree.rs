@@ -187,10 +187,6 @@ pub struct EdgeRecord {
     pub theta_total: Vec<u32>,
 }
 
-impl crate::record::Record for NodeRecord {
-    const KIND: crate::record::Kind = crate::record::Kind::Node;
-}
-
 impl Tree {
     /// The record of `node`.
     pub fn node_record(&self, node: u32) -> NodeRecord {

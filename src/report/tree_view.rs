@@ -59,13 +59,13 @@ pub struct NodeView {
 
 /// A tree from a run log with what it takes to evaluate its leaf rule.
 pub struct LoggedTree {
-    pub name: String,
-    pub tree: Tree,
+    name: String,
+    tree: Tree,
     /// The policy set's name, its policies' names and J tables (no J tables for a rollout leaf).
-    pub set_name: String,
-    pub set: Vec<String>,
-    pub jtables: Vec<JTable>,
-    pub grid: ThetaGrid,
+    set_name: String,
+    set: Vec<String>,
+    jtables: Vec<JTable>,
+    grid: ThetaGrid,
 }
 
 /// What to show of a tree.
@@ -78,6 +78,11 @@ pub enum Selection<'a> {
 }
 
 impl LoggedTree {
+    /// The tree's name.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
     /// Tree `name` of the run (default: the first tree Table 1 evaluates, else the first by name).
     pub fn read<M: Model>(model: &M, log: &RunLog, scenario: &Scenario, name: Option<&str>) -> Result<LoggedTree> {
         let name = match name {
