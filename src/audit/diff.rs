@@ -7,7 +7,7 @@ use super::first_difference::first_difference;
 use crate::error::Result;
 use crate::grid::ThetaGrid;
 use crate::log::RunLog;
-use crate::model::{Model, WithModel, outcome_label};
+use crate::model::{Describe, outcome_label};
 use crate::plan::{ROOT, Tree, best_policy, posterior};
 use crate::record::Kind;
 use crate::scenario::Scenario;
@@ -148,7 +148,7 @@ pub fn diff_runs(a: &RunLog, b: &RunLog) -> Result<RunDiff> {
         notes: Vec::new(),
     };
     if std::mem::discriminant(&sa.model) == std::mem::discriminant(&sb.model) {
-        out.trees = crate::model::with_model(&sa, Trees { a, b, sa: &sa, sb: &sb })?;
+        out.trees = tree_diffs(Trees { a, b, sa: &sa, sb: &sb }, &*crate::model::describe(&sa))?;
     } else {
         out.notes.push("the runs use different models: trees not compared".into());
     }
@@ -289,7 +289,7 @@ struct Side {
     prior: Vec<f64>,
 }
 
-fn side<M: Model>(model: &M, log: &RunLog, scenario: &Scenario, name: &str) -> Result<Side> {
+fn side(model: &dyn Describe, log: &RunLog, scenario: &Scenario, name: &str) -> Result<Side> {
     let tree = log.tree(scenario, model.num_states(), name)?;
     let spec = &scenario.trees[name];
     let leaf = match spec.rollout() {
@@ -315,59 +315,57 @@ fn leaf_choice(side: &Side, node: u32) -> Option<String> {
     Some(names[best_policy(&belief, &refs, side.tree.outcome[node as usize]).policy].clone())
 }
 
-impl WithModel for Trees<'_> {
-    type Output = Result<Vec<TreeDiff>>;
-    fn call<M: Model>(self, model: &M) -> Result<Vec<TreeDiff>> {
-        let label = |path: &[(u32, u32)]| {
-            if path.is_empty() {
-                return "(root)".to_string();
-            }
-            path.iter().map(|(u, o)| format!("{},{}", model.actions()[*u as usize], outcome_label(model, *o))).collect::<Vec<_>>().join(",")
-        };
-        let action = |u: Option<u32>| u.map(|u| model.actions()[u as usize].to_string());
-        let mut out = Vec::new();
-        for name in self.sa.trees.keys().filter(|n| self.sb.trees.contains_key(*n)) {
-            let (Ok(x), Ok(y)) = (side(model, self.a, self.sa, name), side(model, self.b, self.sb, name)) else { continue };
-            let mut d = TreeDiff {
-                tree: name.clone(),
-                nodes_a: x.tree.len(),
-                nodes_b: y.tree.len(),
-                common: 0,
-                root_visits: [x.tree.visits(ROOT), y.tree.visits(ROOT)],
-                greedy_changed: Vec::new(),
-                leaf_changed: Vec::new(),
-                largest_visit_change: None,
-                largest_q_change: None,
-            };
-            let (mut best_n, mut best_q) = (0.0f64, 0.0f64);
-            for (path, &na) in &x.by_path {
-                let Some(&nb) = y.by_path.get(path) else { continue };
-                d.common += 1;
-                let (ga, gb) = (x.tree.greedy(na), y.tree.greedy(nb));
-                if ga != gb && d.greedy_changed.len() < LIST {
-                    d.greedy_changed.push(NodeChange { path: label(path), a: action(ga), b: action(gb) });
-                }
-                let (la, lb) = (leaf_choice(&x, na), leaf_choice(&y, nb));
-                if la != lb && d.leaf_changed.len() < LIST {
-                    d.leaf_changed.push(NodeChange { path: label(path), a: la, b: lb });
-                }
-                for u in 0..x.tree.actions.min(y.tree.actions) {
-                    let (ea, eb) = (x.tree.edge(na, u), y.tree.edge(nb, u));
-                    let (n_a, n_b) = (f64::from(x.tree.edge_n[ea]), f64::from(y.tree.edge_n[eb]));
-                    let change = |a: f64, b: f64| EdgeChange { path: label(path), action: model.actions()[u as usize].into(), a, b };
-                    if (n_a - n_b).abs() > best_n {
-                        best_n = (n_a - n_b).abs();
-                        d.largest_visit_change = Some(change(n_a, n_b));
-                    }
-                    let (q_a, q_b) = (x.tree.edge_q[ea], y.tree.edge_q[eb]);
-                    if n_a > 0.0 && n_b > 0.0 && (q_a - q_b).abs() > best_q {
-                        best_q = (q_a - q_b).abs();
-                        d.largest_q_change = Some(change(q_a, q_b));
-                    }
-                }
-            }
-            out.push(d);
+/// Per tree both runs have: node counts, greedy and leaf changes, the largest visit and Q change.
+fn tree_diffs(t: Trees<'_>, model: &dyn Describe) -> Result<Vec<TreeDiff>> {
+    let label = |path: &[(u32, u32)]| {
+        if path.is_empty() {
+            return "(root)".to_string();
         }
-        Ok(out)
+        path.iter().map(|(u, o)| format!("{},{}", model.actions()[*u as usize], outcome_label(model, *o))).collect::<Vec<_>>().join(",")
+    };
+    let action = |u: Option<u32>| u.map(|u| model.actions()[u as usize].to_string());
+    let mut out = Vec::new();
+    for name in t.sa.trees.keys().filter(|n| t.sb.trees.contains_key(*n)) {
+        let (Ok(x), Ok(y)) = (side(model, t.a, t.sa, name), side(model, t.b, t.sb, name)) else { continue };
+        let mut d = TreeDiff {
+            tree: name.clone(),
+            nodes_a: x.tree.len(),
+            nodes_b: y.tree.len(),
+            common: 0,
+            root_visits: [x.tree.visits(ROOT), y.tree.visits(ROOT)],
+            greedy_changed: Vec::new(),
+            leaf_changed: Vec::new(),
+            largest_visit_change: None,
+            largest_q_change: None,
+        };
+        let (mut best_n, mut best_q) = (0.0f64, 0.0f64);
+        for (path, &na) in &x.by_path {
+            let Some(&nb) = y.by_path.get(path) else { continue };
+            d.common += 1;
+            let (ga, gb) = (x.tree.greedy(na), y.tree.greedy(nb));
+            if ga != gb && d.greedy_changed.len() < LIST {
+                d.greedy_changed.push(NodeChange { path: label(path), a: action(ga), b: action(gb) });
+            }
+            let (la, lb) = (leaf_choice(&x, na), leaf_choice(&y, nb));
+            if la != lb && d.leaf_changed.len() < LIST {
+                d.leaf_changed.push(NodeChange { path: label(path), a: la, b: lb });
+            }
+            for u in 0..x.tree.actions.min(y.tree.actions) {
+                let (ea, eb) = (x.tree.edge(na, u), y.tree.edge(nb, u));
+                let (n_a, n_b) = (f64::from(x.tree.edge_n[ea]), f64::from(y.tree.edge_n[eb]));
+                let change = |a: f64, b: f64| EdgeChange { path: label(path), action: model.actions()[u as usize].into(), a, b };
+                if (n_a - n_b).abs() > best_n {
+                    best_n = (n_a - n_b).abs();
+                    d.largest_visit_change = Some(change(n_a, n_b));
+                }
+                let (q_a, q_b) = (x.tree.edge_q[ea], y.tree.edge_q[eb]);
+                if n_a > 0.0 && n_b > 0.0 && (q_a - q_b).abs() > best_q {
+                    best_q = (q_a - q_b).abs();
+                    d.largest_q_change = Some(change(q_a, q_b));
+                }
+            }
+        }
+        out.push(d);
     }
+    Ok(out)
 }

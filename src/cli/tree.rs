@@ -4,10 +4,8 @@
 //! is `report::LoggedTree`'s; this file parses arguments and prints.
 
 use crate::error::Result;
-use crate::log::{RunLog, read_run_partial};
-use crate::model::{Model, WithModel};
+use crate::log::read_run_partial;
 use crate::report::{LoggedTree, NodeView, Selection};
-use crate::scenario::Scenario;
 use clap::{Args, ValueEnum};
 use std::fmt::Write;
 use std::path::PathBuf;
@@ -52,34 +50,20 @@ pub fn tree(args: TreeArgs) -> Result<()> {
         eprintln!("note: {} is partial (it stops at byte {offset}: {reason}); showing what it holds", file.display());
     }
     let scenario = log.scenario()?;
-    let output = crate::model::with_model(&scenario, View { args: &args, log: &log, scenario: &scenario })?;
+    let model = crate::model::describe(&scenario);
+    let logged = LoggedTree::read(&*model, &log, &scenario, args.tree.as_deref())?;
+    let selection = match &args.leaf_picks {
+        None => Selection::Subtree { path: args.path.as_deref(), depth: args.depth, top: args.top },
+        Some(policy) => Selection::LeafPicks { policy, top: args.top.unwrap_or(5) },
+    };
+    let nodes = logged.select(&*model, &selection)?;
+    let output = match args.format {
+        Format::Json => serde_json::to_string_pretty(&serde_json::json!({ "tree": logged.name(), "nodes": nodes })).expect("json") + "\n",
+        Format::Text => text(logged.name(), &nodes),
+        Format::Dot => dot(logged.name(), &nodes),
+    };
     print!("{output}");
     Ok(())
-}
-
-struct View<'a> {
-    args: &'a TreeArgs,
-    log: &'a RunLog,
-    scenario: &'a Scenario,
-}
-
-impl WithModel for View<'_> {
-    type Output = Result<String>;
-    fn call<M: Model>(self, model: &M) -> Result<String> {
-        let logged = LoggedTree::read(model, self.log, self.scenario, self.args.tree.as_deref())?;
-        let selection = match &self.args.leaf_picks {
-            None => Selection::Subtree { path: self.args.path.as_deref(), depth: self.args.depth, top: self.args.top },
-            Some(policy) => Selection::LeafPicks { policy, top: self.args.top.unwrap_or(5) },
-        };
-        let nodes = logged.select(model, &selection)?;
-        Ok(match self.args.format {
-            Format::Json => {
-                serde_json::to_string_pretty(&serde_json::json!({ "tree": logged.name(), "nodes": nodes })).expect("json") + "\n"
-            }
-            Format::Text => text(logged.name(), &nodes),
-            Format::Dot => dot(logged.name(), &nodes),
-        })
-    }
 }
 
 fn text(name: &str, nodes: &[NodeView]) -> String {

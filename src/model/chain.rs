@@ -3,7 +3,7 @@
 //! probability `crawl_success`; `probe` shows θ for one step, at a cost. The signal is gone after
 //! the next action, so a stationary policy cannot use it for long, but a history can.
 
-use super::{Model, Outcome, Transition};
+use super::{Describe, Model, Outcome, Transition};
 use crate::rng::Stream;
 use crate::scenario::{Costs, Initial};
 
@@ -41,9 +41,7 @@ pub fn safe_lane(theta: f64) -> u32 {
     theta.round().clamp(0.0, 2.0) as u32
 }
 
-impl Model for Chain {
-    type State = ChainState;
-
+impl Describe for Chain {
     fn actions(&self) -> &[&'static str] {
         &["fast-0", "fast-1", "fast-2", "crawl", "probe"]
     }
@@ -59,6 +57,10 @@ impl Model for Chain {
             k => format!("cell{cell}+safe{}", k - 1),
         }
     }
+}
+
+impl Model for Chain {
+    type State = ChainState;
 
     fn discretize(&self, x: &ChainState) -> u32 {
         x.0 * SIGNALS + x.1

@@ -50,12 +50,10 @@ pub struct Transition<S> {
     pub cost: f64,
 }
 
-/// A domain with an unknown constant θ, a continuous (or already discrete) state, a finite
-/// action set and a discretised observation.
-pub trait Model: Sync {
-    /// The continuous state; logged and hashed, so it must serialise.
-    type State: Clone + Debug + Serialize + serde::de::DeserializeOwned + Send + Sync;
-
+/// What a model is, without running it: actions, discrete states and their names, the mirror
+/// map. Object-safe, so commands that only read logs (`tenon tree`, `tenon diff`) and the
+/// scenario checks need no generic visitor.
+pub trait Describe: Sync {
     /// Action names, indexed by action id.
     fn actions(&self) -> &[&'static str];
 
@@ -65,6 +63,23 @@ pub trait Model: Sync {
 
     /// A readable name of discrete state `s < num_states()`.
     fn state_label(&self, s: u32) -> String;
+
+    /// The mirror image of an action, if the model declares a mirror map.
+    fn mirror_action(&self, _action: u32) -> Option<u32> {
+        None
+    }
+
+    /// The mirror image of a discrete state, if the model declares a mirror map.
+    fn mirror_state(&self, _s: u32) -> Option<u32> {
+        None
+    }
+}
+
+/// A domain with an unknown constant θ, a continuous (or already discrete) state, a finite
+/// action set and a discretised observation.
+pub trait Model: Describe {
+    /// The continuous state; logged and hashed, so it must serialise.
+    type State: Clone + Debug + Serialize + serde::de::DeserializeOwned + Send + Sync;
 
     /// The discrete state of a running continuous state.
     fn discretize(&self, x: &Self::State) -> u32;
@@ -87,16 +102,6 @@ pub trait Model: Sync {
     fn work(&self) -> Work {
         Work::default()
     }
-
-    /// The mirror image of an action, if the model declares a mirror map.
-    fn mirror_action(&self, _action: u32) -> Option<u32> {
-        None
-    }
-
-    /// The mirror image of a discrete state, if the model declares a mirror map.
-    fn mirror_state(&self, _s: u32) -> Option<u32> {
-        None
-    }
 }
 
 /// A model's running totals, read before and after each stage.
@@ -118,12 +123,12 @@ pub fn observe<M: Model>(model: &M, t: &Transition<M::State>) -> u32 {
 }
 
 /// K: the number of distinct discrete outcomes of a transition.
-pub fn num_outcomes<M: Model>(model: &M) -> u32 {
+pub fn num_outcomes(model: &(impl Describe + ?Sized)) -> u32 {
     model.num_states() + 2
 }
 
 /// A readable name of any discrete outcome.
-pub fn outcome_label<M: Model>(model: &M, o: u32) -> String {
+pub fn outcome_label(model: &(impl Describe + ?Sized), o: u32) -> String {
     let n = model.num_states();
     match o {
         o if o < n => model.state_label(o),
@@ -138,17 +143,41 @@ pub trait WithModel {
     fn call<M: Model>(self, model: &M) -> Self::Output;
 }
 
-/// Builds the scenario's model and hands it to `job`.
-pub fn with_model<J: WithModel>(scenario: &Scenario, job: J) -> J::Output {
+/// The scenario's model, built.
+enum Built {
+    Tiger(Tiger),
+    Chain(Chain),
+    PegInHole(Box<PegInHole>),
+}
+
+fn build(scenario: &Scenario) -> Built {
     match &scenario.model {
-        ModelSpec::Tiger { listen_accuracy } => job.call(&Tiger::new(*listen_accuracy, &scenario.costs)),
+        ModelSpec::Tiger { listen_accuracy } => Built::Tiger(Tiger::new(*listen_accuracy, &scenario.costs)),
         ModelSpec::Chain { length, crawl_success, probe_cost } => {
-            job.call(&Chain::new(*length, *crawl_success, *probe_cost, &scenario.costs))
+            Built::Chain(Chain::new(*length, *crawl_success, *probe_cost, &scenario.costs))
         }
         ModelSpec::PegInHole(params) => {
             let grid = scenario.state_grid.as_ref().expect("checked: the peg model has a state grid");
-            job.call(&PegInHole::new(params, grid, &scenario.costs))
+            Built::PegInHole(Box::new(PegInHole::new(params, grid, &scenario.costs)))
         }
+    }
+}
+
+/// Builds the scenario's model and hands it to `job`.
+pub fn with_model<J: WithModel>(scenario: &Scenario, job: J) -> J::Output {
+    match build(scenario) {
+        Built::Tiger(m) => job.call(&m),
+        Built::Chain(m) => job.call(&m),
+        Built::PegInHole(m) => job.call(&*m),
+    }
+}
+
+/// The scenario's model, for what only needs its description.
+pub fn describe(scenario: &Scenario) -> Box<dyn Describe> {
+    match build(scenario) {
+        Built::Tiger(m) => Box::new(m),
+        Built::Chain(m) => Box::new(m),
+        Built::PegInHole(m) => m,
     }
 }
 
@@ -177,7 +206,7 @@ pub fn check(scenario: &Scenario) -> Result<(), Invalid> {
     if scenario.state_grid.is_some() && !matches!(scenario.model, ModelSpec::PegInHole(_)) {
         return Err(Invalid::at("state_grid", "no state grid (this model's states are already discrete)", "a [state_grid] table"));
     }
-    with_model(scenario, CheckPolicies(scenario))
+    check_policies(scenario, &*describe(scenario))
 }
 
 /// The peg model's own checks: positive sizes, masses, stiffnesses and times; a six-axis grid.
@@ -231,32 +260,28 @@ fn check_peg(p: &crate::scenario::PegParams, scenario: &Scenario) -> Result<(), 
     }
 }
 
-struct CheckPolicies<'a>(&'a Scenario);
-
-impl WithModel for CheckPolicies<'_> {
-    type Output = Result<(), Invalid>;
-    fn call<M: Model>(self, model: &M) -> Self::Output {
-        let names = model.actions();
-        for (name, fixed) in &self.0.fixed_policies {
-            let path = format!("fixed_policies.{name}.actions");
-            if fixed.actions.len() != model.num_states() as usize {
-                return Err(Invalid::at(
-                    &path,
-                    format!("{} actions, one per discrete state", model.num_states()),
-                    format!("{}", fixed.actions.len()),
-                ));
-            }
-            for (i, a) in fixed.actions.iter().enumerate() {
-                if !names.contains(&a.as_str()) {
-                    return Err(Invalid::at(&format!("{path}.{i}"), format!("an action ({})", names.join(", ")), format!("`{a}`")));
-                }
+/// Fixed policies name actions the model has, one per discrete state; mirrors need a mirror map.
+fn check_policies(scenario: &Scenario, model: &dyn Describe) -> Result<(), Invalid> {
+    let names = model.actions();
+    for (name, fixed) in &scenario.fixed_policies {
+        let path = format!("fixed_policies.{name}.actions");
+        if fixed.actions.len() != model.num_states() as usize {
+            return Err(Invalid::at(
+                &path,
+                format!("{} actions, one per discrete state", model.num_states()),
+                format!("{}", fixed.actions.len()),
+            ));
+        }
+        for (i, a) in fixed.actions.iter().enumerate() {
+            if !names.contains(&a.as_str()) {
+                return Err(Invalid::at(&format!("{path}.{i}"), format!("an action ({})", names.join(", ")), format!("`{a}`")));
             }
         }
-        if let Some((name, _)) = self.0.mirrors.iter().next()
-            && model.mirror_action(0).is_none()
-        {
-            return Err(Invalid::at(&format!("mirrors.{name}"), "a model with a mirror map", "a model without one"));
-        }
-        Ok(())
     }
+    if let Some((name, _)) = scenario.mirrors.iter().next()
+        && model.mirror_action(0).is_none()
+    {
+        return Err(Invalid::at(&format!("mirrors.{name}"), "a model with a mirror map", "a model without one"));
+    }
+    Ok(())
 }

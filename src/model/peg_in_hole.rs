@@ -9,7 +9,7 @@
 //! logged transition can be re-run on its own.
 
 use super::wrist::{TipPose, Wrist};
-use super::{Model, Outcome, Transition, Work};
+use super::{Describe, Model, Outcome, Transition, Work};
 use crate::grid::StateGrid;
 use crate::rng::Stream;
 use crate::scenario::{Costs, Initial, PegParams, StateGridSpec};
@@ -313,9 +313,7 @@ pub fn force_feedback(x: &PegState) -> u32 {
     }
 }
 
-impl Model for PegInHole {
-    type State = PegState;
-
+impl Describe for PegInHole {
     fn actions(&self) -> &[&'static str] {
         &["up", "down", "left", "right", "cw", "ccw"]
     }
@@ -328,6 +326,18 @@ impl Model for PegInHole {
         let b = self.grid.decode(s);
         format!("({},{},{},{},{},{})", b[0], b[1], b[2], b[3], b[4], b[5])
     }
+
+    fn mirror_action(&self, action: u32) -> Option<u32> {
+        Some([UP, DOWN, RIGHT, LEFT, CCW, CW][action as usize])
+    }
+
+    fn mirror_state(&self, s: u32) -> Option<u32> {
+        Some(self.grid.mirror(s))
+    }
+}
+
+impl Model for PegInHole {
+    type State = PegState;
 
     fn discretize(&self, x: &PegState) -> u32 {
         self.grid.encode(&x.observed())
@@ -365,13 +375,5 @@ impl Model for PegInHole {
 
     fn work(&self) -> Work {
         Work { physics_steps: self.steps_taken.load(Ordering::Relaxed), hold_caps: self.hold_caps.load(Ordering::Relaxed) }
-    }
-
-    fn mirror_action(&self, action: u32) -> Option<u32> {
-        Some([UP, DOWN, RIGHT, LEFT, CCW, CW][action as usize])
-    }
-
-    fn mirror_state(&self, s: u32) -> Option<u32> {
-        Some(self.grid.mirror(s))
     }
 }

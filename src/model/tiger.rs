@@ -2,7 +2,7 @@
 //! is behind the left door. The state is the last thing heard, so a stationary policy can act on
 //! one observation; the tree search adds memory.
 
-use super::{Model, Outcome, Transition};
+use super::{Describe, Model, Outcome, Transition};
 use crate::rng::Stream;
 use crate::scenario::{Costs, Initial};
 
@@ -29,9 +29,7 @@ fn tiger_left(theta: f64) -> bool {
     theta < 0.5
 }
 
-impl Model for Tiger {
-    type State = u32;
-
+impl Describe for Tiger {
     fn actions(&self) -> &[&'static str] {
         &["listen", "open-left", "open-right"]
     }
@@ -43,6 +41,18 @@ impl Model for Tiger {
     fn state_label(&self, s: u32) -> String {
         ["start", "heard-left", "heard-right"][s as usize].to_string()
     }
+
+    fn mirror_action(&self, action: u32) -> Option<u32> {
+        Some([LISTEN, OPEN_RIGHT, OPEN_LEFT][action as usize])
+    }
+
+    fn mirror_state(&self, s: u32) -> Option<u32> {
+        Some([START, HEARD_RIGHT, HEARD_LEFT][s as usize])
+    }
+}
+
+impl Model for Tiger {
+    type State = u32;
 
     fn discretize(&self, x: &u32) -> u32 {
         *x
@@ -76,13 +86,5 @@ impl Model for Tiger {
             }
             _ => panic!("tiger has 3 actions, got {action}"),
         }
-    }
-
-    fn mirror_action(&self, action: u32) -> Option<u32> {
-        Some([LISTEN, OPEN_RIGHT, OPEN_LEFT][action as usize])
-    }
-
-    fn mirror_state(&self, s: u32) -> Option<u32> {
-        Some([START, HEARD_RIGHT, HEARD_LEFT][s as usize])
     }
 }

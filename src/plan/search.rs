@@ -256,8 +256,7 @@ mod tests {
     /// s1; `finish` (u1) costs 6 and reaches GOAL (outcome 2).
     struct Line;
 
-    impl Model for Line {
-        type State = u32;
+    impl crate::model::Describe for Line {
         fn actions(&self) -> &[&'static str] {
             &["step", "finish"]
         }
@@ -267,6 +266,10 @@ mod tests {
         fn state_label(&self, s: u32) -> String {
             format!("s{s}")
         }
+    }
+
+    impl Model for Line {
+        type State = u32;
         fn discretize(&self, x: &u32) -> u32 {
             *x
         }

@@ -7,7 +7,7 @@ use crate::error::{Error, Result};
 use crate::grid::ThetaGrid;
 use crate::learn::JTable;
 use crate::log::RunLog;
-use crate::model::{Model, outcome_label};
+use crate::model::{Describe, outcome_label};
 use crate::plan::{ROOT, Tree, best_policy, posterior};
 use crate::scenario::Scenario;
 use serde::Serialize;
@@ -84,7 +84,7 @@ impl LoggedTree {
     }
 
     /// Tree `name` of the run (default: the first tree Table 1 evaluates, else the first by name).
-    pub fn read<M: Model>(model: &M, log: &RunLog, scenario: &Scenario, name: Option<&str>) -> Result<LoggedTree> {
+    pub fn read(model: &dyn Describe, log: &RunLog, scenario: &Scenario, name: Option<&str>) -> Result<LoggedTree> {
         let name = match name {
             Some(n) => n.to_string(),
             None => scenario
@@ -117,7 +117,7 @@ impl LoggedTree {
     }
 
     /// The selected nodes, described, in display order.
-    pub fn select<M: Model>(&self, model: &M, selection: &Selection<'_>) -> Result<Vec<NodeView>> {
+    pub fn select(&self, model: &dyn Describe, selection: &Selection<'_>) -> Result<Vec<NodeView>> {
         let tree = &self.tree;
         let nodes = match *selection {
             Selection::Subtree { path, depth, top } => {
@@ -147,7 +147,7 @@ impl LoggedTree {
         Ok(nodes.into_iter().map(|n| self.describe(model, n)).collect())
     }
 
-    fn describe<M: Model>(&self, model: &M, node: u32) -> NodeView {
+    fn describe(&self, model: &dyn Describe, node: u32) -> NodeView {
         let (tree, grid) = (&self.tree, &self.grid);
         let action = |u: u32| model.actions()[u as usize].to_string();
         let belief = posterior(tree, &grid.mass, node);
@@ -175,7 +175,7 @@ impl LoggedTree {
 }
 
 /// The node at a readable path (action,outcome,… with outcomes as printed), or the root.
-fn resolve<M: Model>(model: &M, tree: &Tree, path: Option<&str>) -> Result<u32> {
+fn resolve(model: &dyn Describe, tree: &Tree, path: Option<&str>) -> Result<u32> {
     let Some(path) = path.filter(|p| !p.is_empty()) else { return Ok(ROOT) };
     let parts = split_path(path);
     let mut node = ROOT;

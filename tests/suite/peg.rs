@@ -2,7 +2,7 @@
 
 use super::common::scenario;
 use tenon::model::peg_in_hole::{DOWN, force_feedback};
-use tenon::model::{Model, Outcome, PegInHole, PegState};
+use tenon::model::{Describe, Model, Outcome, PegInHole, PegState};
 use tenon::rng::Stream;
 use tenon::scenario::{Initial, ModelSpec};
 
