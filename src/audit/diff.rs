@@ -8,7 +8,7 @@ use crate::error::Result;
 use crate::grid::ThetaGrid;
 use crate::log::RunLog;
 use crate::model::{Describe, outcome_label};
-use crate::plan::{ROOT, Tree, best_policy, posterior};
+use crate::plan::{Action, NodeId, Obs, ROOT, Tree, best_policy, posterior};
 use crate::record::Kind;
 use crate::scenario::Scenario;
 use serde::Serialize;
@@ -284,7 +284,7 @@ struct Trees<'a> {
 /// A tree from one log, with what is needed to name its nodes and evaluate its leaf rule.
 struct Side {
     tree: Tree,
-    by_path: BTreeMap<Vec<(u32, u32)>, u32>,
+    by_path: BTreeMap<Vec<(Action, Obs)>, NodeId>,
     leaf: Option<(Vec<crate::learn::JTable>, Vec<String>)>,
     prior: Vec<f64>,
 }
@@ -300,30 +300,31 @@ fn side(model: &dyn Describe, log: &RunLog, scenario: &Scenario, name: &str) -> 
         }
         Some(_) => None,
     };
-    let by_path = (0..tree.len()).map(|n| (tree.path(n), n)).collect();
+    let by_path = tree.nodes().map(|n| (tree.path(n), n)).collect();
     let prior = ThetaGrid::of(&scenario.theta).mass;
     Ok(Side { tree, by_path, leaf, prior })
 }
 
-fn leaf_choice(side: &Side, node: u32) -> Option<String> {
+fn leaf_choice(side: &Side, node: NodeId) -> Option<String> {
     let (tables, names) = side.leaf.as_ref()?;
     if side.tree.is_terminal(node) {
         return None;
     }
     let belief = posterior(&side.tree, &side.prior, node);
     let refs: Vec<_> = tables.iter().collect();
-    Some(names[best_policy(&belief, &refs, side.tree.outcome[node as usize]).policy].clone())
+    Some(names[best_policy(&belief, &refs, side.tree.outcome[node.index()].0).policy].clone())
 }
 
 /// Per tree both runs have: node counts, greedy and leaf changes, the largest visit and Q change.
 fn tree_diffs(t: Trees<'_>, model: &dyn Describe) -> Result<Vec<TreeDiff>> {
-    let label = |path: &[(u32, u32)]| {
+    let name_of = |u: Action| model.actions()[u.0 as usize].to_string();
+    let label = |path: &[(Action, Obs)]| {
         if path.is_empty() {
             return "(root)".to_string();
         }
-        path.iter().map(|(u, o)| format!("{},{}", model.actions()[*u as usize], outcome_label(model, *o))).collect::<Vec<_>>().join(",")
+        path.iter().map(|(u, o)| format!("{},{}", name_of(*u), outcome_label(model, o.0))).collect::<Vec<_>>().join(",")
     };
-    let action = |u: Option<u32>| u.map(|u| model.actions()[u as usize].to_string());
+    let action = |u: Option<Action>| u.map(name_of);
     let mut out = Vec::new();
     for name in t.sa.trees.keys().filter(|n| t.sb.trees.contains_key(*n)) {
         let (Ok(x), Ok(y)) = (side(model, t.a, t.sa, name), side(model, t.b, t.sb, name)) else { continue };
@@ -350,10 +351,10 @@ fn tree_diffs(t: Trees<'_>, model: &dyn Describe) -> Result<Vec<TreeDiff>> {
             if la != lb && d.leaf_changed.len() < LIST {
                 d.leaf_changed.push(NodeChange { path: label(path), a: la, b: lb });
             }
-            for u in 0..x.tree.actions.min(y.tree.actions) {
+            for u in (0..x.tree.actions.min(y.tree.actions)).map(Action) {
                 let (ea, eb) = (x.tree.edge(na, u), y.tree.edge(nb, u));
                 let (n_a, n_b) = (f64::from(x.tree.edge_n[ea]), f64::from(y.tree.edge_n[eb]));
-                let change = |a: f64, b: f64| EdgeChange { path: label(path), action: model.actions()[u as usize].into(), a, b };
+                let change = |a: f64, b: f64| EdgeChange { path: label(path), action: name_of(u), a, b };
                 if (n_a - n_b).abs() > best_n {
                     best_n = (n_a - n_b).abs();
                     d.largest_visit_change = Some(change(n_a, n_b));

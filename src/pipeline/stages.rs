@@ -142,7 +142,7 @@ pub fn tree_stage<M: Model>(cx: &StageContext<'_, M>, out: &mut RunOutput, rec: 
             };
             let (tree, n) = search(&input, &mut lane);
             let topic = Topic::node(name);
-            for node in 0..tree.len() {
+            for node in tree.nodes() {
                 lane.record_with(&topic, || tree.node_record(node));
             }
             lane.boundary();

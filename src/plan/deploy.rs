@@ -9,7 +9,7 @@
 //! that π's action. After the history leaves the tree the posterior is frozen at its last value.
 
 use super::posterior::{best_policy, extend, posterior};
-use super::tree::{ROOT, Tree};
+use super::tree::{Action, NodeId, Obs, ROOT, Tree};
 use crate::learn::{Controller, Handover, JTable, Policy};
 
 /// Whom a deployed tree hands over to once it stops following the tree.
@@ -26,7 +26,7 @@ pub struct Deployed<'a> {
     tree: &'a Tree,
     prior: &'a [f64],
     handoff: Handoff<'a>,
-    node: Option<u32>,
+    node: Option<NodeId>,
     /// Posterior carried past the tree's edge (the step that left it).
     belief: Option<Vec<f64>>,
     /// The policy followed since the handover.
@@ -69,9 +69,9 @@ impl Controller for Deployed<'_> {
 
     fn act(&mut self, s: u32) -> u32 {
         if let Some(node) = self.node {
-            let at_depth = self.tree.depth[node as usize] >= self.tree.depth_limit;
+            let at_depth = self.tree.depth[node.index()] >= self.tree.depth_limit;
             match self.tree.greedy(node) {
-                Some(u) if !at_depth => return u,
+                Some(u) if !at_depth => return u.0,
                 _ => self.switch_to(s),
             }
         }
@@ -83,6 +83,7 @@ impl Controller for Deployed<'_> {
 
     fn observe(&mut self, action: u32, outcome: u32) {
         self.t += 1;
+        let (action, outcome) = (Action(action), Obs(outcome));
         let Some(node) = self.node else { return };
         match self.tree.child(node, action, outcome) {
             Some(child) if !self.tree.is_terminal(child) => self.node = Some(child),
@@ -106,7 +107,7 @@ pub struct Replanner<'a> {
     prior: &'a [f64],
     jtables: Vec<&'a JTable>,
     policies: Vec<&'a Policy>,
-    node: Option<u32>,
+    node: Option<NodeId>,
     belief: Vec<f64>,
     last: Option<usize>,
     changes: u32,
@@ -139,6 +140,7 @@ impl Controller for Replanner<'_> {
     }
 
     fn observe(&mut self, action: u32, outcome: u32) {
+        let (action, outcome) = (Action(action), Obs(outcome));
         let Some(node) = self.node else { return };
         match self.tree.child(node, action, outcome) {
             Some(child) if !self.tree.is_terminal(child) => self.node = Some(child),
@@ -188,16 +190,16 @@ mod tests {
     ///   root, u1 → s0 (unseen): l = [1/12, 1/4]; ∝ [1/24, 3/24] → p = 1/4.
     ///   n1, u0 → s0 (unseen): l = [1/8, 1/4]; ∝ [3/32, 2/32] → p = 3/5.
     fn fixture() -> Tree {
-        let mut t = Tree::new(2, 2, 2, 2, 1.0, Condition::History, 0);
-        let (n1, _) = t.child_or_insert(ROOT, 1, 1);
-        let (n2, _) = t.child_or_insert(n1, 0, 1);
-        let (n3, _) = t.child_or_insert(ROOT, 0, 0);
-        assert_eq!((n1, n2, n3), (1, 2, 3));
-        let edge = |t: &mut Tree, node: u32, u: u32, n: u32, q: f64, total: [u32; 2], child: u32| {
-            let e = t.edge(node, u);
+        let mut t = Tree::new(2, 2, 2, 2, 1.0, Condition::History, Obs(0));
+        let (n1, _) = t.child_or_insert(ROOT, Action(1), Obs(1));
+        let (n2, _) = t.child_or_insert(n1, Action(0), Obs(1));
+        let (n3, _) = t.child_or_insert(ROOT, Action(0), Obs(0));
+        assert_eq!((n1, n2, n3), (NodeId(1), NodeId(2), NodeId(3)));
+        let edge = |t: &mut Tree, node: NodeId, u: u32, n: u32, q: f64, total: [u32; 2], child: NodeId| {
+            let e = t.edge(node, Action(u));
             (t.edge_n[e], t.edge_q[e]) = (n, q);
             t.edge_total[e * 2..e * 2 + 2].copy_from_slice(&total);
-            t.arrivals[child as usize * 2..child as usize * 2 + 2].copy_from_slice(&total);
+            t.arrivals[child.index() * 2..child.index() * 2 + 2].copy_from_slice(&total);
         };
         edge(&mut t, ROOT, 0, 3, 5.0, [0, 3], n3);
         edge(&mut t, ROOT, 1, 8, 4.0, [8, 0], n1);
@@ -229,11 +231,11 @@ mod tests {
     #[test]
     fn fixture_posteriors_are_the_hand_computed_ones() {
         let t = fixture();
-        assert_eq!(posterior(&t, &PRIOR, 1), [0.75, 0.25]);
-        let n2 = posterior(&t, &PRIOR, 2);
+        assert_eq!(posterior(&t, &PRIOR, NodeId(1)), [0.75, 0.25]);
+        let n2 = posterior(&t, &PRIOR, NodeId(2));
         assert!((n2[0] - 15.0 / 17.0).abs() <= 1e-15, "{n2:?}");
-        assert_eq!(extend(&t, &PRIOR, ROOT, 1, 0), [0.25, 0.75]);
-        let off = extend(&t, &[0.75, 0.25], 1, 0, 0);
+        assert_eq!(extend(&t, &PRIOR, ROOT, Action(1), Obs(0)), [0.25, 0.75]);
+        let off = extend(&t, &[0.75, 0.25], NodeId(1), Action(0), Obs(0));
         assert!((off[0] - 0.6).abs() <= 1e-15, "{off:?}");
     }
 
@@ -299,7 +301,7 @@ mod tests {
 
     #[test]
     fn deployed_switches_at_once_on_an_untried_root() {
-        let t = Tree::new(2, 2, 2, 2, 1.0, Condition::History, 0);
+        let t = Tree::new(2, 2, 2, 2, 1.0, Condition::History, Obs(0));
         let (j, p) = policy_set();
         let mut d = Deployed::new(&t, &PRIOR, Handoff::BestOf { jtables: vec![&j[0], &j[1]], policies: vec![&p[0], &p[1]] });
         // The prior in s1: left (1/2 < 2); then left in s0 too (the prior would pick right there).

@@ -10,4 +10,4 @@ mod tree;
 pub use deploy::{Deployed, Handoff, Replanner};
 pub use posterior::{LeafChoice, best_policy, posterior};
 pub use search::{SearchInput, search};
-pub use tree::{EdgeRecord, NO_ACTION, NodeRecord, ROOT, Tree};
+pub use tree::{Action, EdgeRecord, NO_ACTION, NodeId, NodeRecord, Obs, ROOT, Tree};

@@ -4,13 +4,13 @@
 //! likelihood(o | i, h, u) = (e + v[i][h][u][o]) / (K·e + Σ_j v[i][h][u][j])
 //! Pr(θ_i | h_t, v) ∝ b0(i) · Π_{t'<t} likelihood(s_{t'+1} | i, h_{t'}, u_{t'})
 
-use super::tree::{ROOT, Tree};
+use super::tree::{Action, NodeId, Obs, ROOT, Tree};
 use crate::learn::JTable;
 use crate::scenario::Condition;
 
 /// The Dirichlet posterior-mean likelihood of `outcome` after (node, action), per cell, times
 /// `belief` in place (unnormalised).
-fn multiply_likelihood(tree: &Tree, node: u32, action: u32, outcome: u32, belief: &mut [f64]) {
+fn multiply_likelihood(tree: &Tree, node: NodeId, action: Action, outcome: Obs, belief: &mut [f64]) {
     let e = tree.dirichlet_e;
     let ke = f64::from(tree.outcomes) * e;
     let cells = tree.cells as usize;
@@ -20,12 +20,12 @@ fn multiply_likelihood(tree: &Tree, node: u32, action: u32, outcome: u32, belief
             let child = tree.child(node, action, outcome);
             for (i, b) in belief.iter_mut().enumerate() {
                 let total = tree.edge_total[edge * cells + i];
-                let v = child.map_or(0, |c| tree.arrivals[c as usize * cells + i]);
+                let v = child.map_or(0, |c| tree.arrivals[c.index() * cells + i]);
                 *b *= (e + f64::from(v)) / (ke + f64::from(total));
             }
         }
         Condition::State => {
-            let key = (tree.outcome[node as usize], action);
+            let key = (tree.outcome[node.index()], action);
             let pooled = tree.pooled.get(&key);
             for (i, b) in belief.iter_mut().enumerate() {
                 let total = pooled.map_or(0, |p| p.total[i]);
@@ -44,12 +44,12 @@ fn normalise(belief: &mut [f64]) {
 }
 
 /// Pr(θ_i | history to `node`, counts), normalised; `prior` is b0's mass per cell.
-pub fn posterior(tree: &Tree, prior: &[f64], node: u32) -> Vec<f64> {
+pub fn posterior(tree: &Tree, prior: &[f64], node: NodeId) -> Vec<f64> {
     let mut belief = prior.to_vec();
     let mut n = node;
     while n != ROOT {
-        let parent = tree.parent[n as usize];
-        multiply_likelihood(tree, parent, tree.action[n as usize], tree.outcome[n as usize], &mut belief);
+        let parent = tree.parent[n.index()];
+        multiply_likelihood(tree, parent, tree.action[n.index()], tree.outcome[n.index()], &mut belief);
         normalise(&mut belief);
         n = parent;
     }
@@ -57,7 +57,7 @@ pub fn posterior(tree: &Tree, prior: &[f64], node: u32) -> Vec<f64> {
 }
 
 /// The posterior after one more step (node, action) → outcome that the tree may not hold.
-pub fn extend(tree: &Tree, belief: &[f64], node: u32, action: u32, outcome: u32) -> Vec<f64> {
+pub fn extend(tree: &Tree, belief: &[f64], node: NodeId, action: Action, outcome: Obs) -> Vec<f64> {
     let mut next = belief.to_vec();
     multiply_likelihood(tree, node, action, outcome, &mut next);
     normalise(&mut next);
@@ -91,6 +91,13 @@ mod tests {
 
     const PRIOR: [f64; 2] = [0.5, 0.5];
 
+    const fn u(i: u32) -> Action {
+        Action(i)
+    }
+    const fn o(i: u32) -> Obs {
+        Obs(i)
+    }
+
     /// |got − want| ≤ 1e-15 per cell, for answers that are not dyadic.
     fn close(got: &[f64], want: &[f64]) {
         assert_eq!(got.len(), want.len());
@@ -110,17 +117,17 @@ mod tests {
     /// (n1, u1) total [2, 0], n3 [2, 0]; (n3, u0) total [2, 0], n4 [2, 0]. Pooled by (state of
     /// the parent, action), as `count` builds them: (s0, u0) = (root, u0) + (n3, u0): total [6, 4],
     /// outcome 1 [4, 0], outcome 2 [2, 4]; (s1, u1) = (n1, u1): total [2, 0], outcome 0 [2, 0].
-    fn fixture(condition: Condition) -> (Tree, [u32; 4]) {
-        let mut t = Tree::new(2, 2, 2, 3, 1.0, condition, 0);
-        let (n1, _) = t.child_or_insert(ROOT, 0, 1);
-        let (n2, _) = t.child_or_insert(ROOT, 0, 2);
-        let (n3, _) = t.child_or_insert(n1, 1, 0);
-        let (n4, _) = t.child_or_insert(n3, 0, 1);
-        let set = |t: &mut Tree, node: u32, action: u32, total: [u32; 2]| {
-            let e = t.edge(node, action);
+    fn fixture(condition: Condition) -> (Tree, [NodeId; 4]) {
+        let mut t = Tree::new(2, 2, 2, 3, 1.0, condition, o(0));
+        let (n1, _) = t.child_or_insert(ROOT, u(0), o(1));
+        let (n2, _) = t.child_or_insert(ROOT, u(0), o(2));
+        let (n3, _) = t.child_or_insert(n1, u(1), o(0));
+        let (n4, _) = t.child_or_insert(n3, u(0), o(1));
+        let set = |t: &mut Tree, node: NodeId, action: u32, total: [u32; 2]| {
+            let e = t.edge(node, u(action));
             t.edge_total[e * 2..e * 2 + 2].copy_from_slice(&total);
         };
-        let arrive = |t: &mut Tree, node: u32, v: [u32; 2]| t.arrivals[node as usize * 2..node as usize * 2 + 2].copy_from_slice(&v);
+        let arrive = |t: &mut Tree, node: NodeId, v: [u32; 2]| t.arrivals[node.index() * 2..node.index() * 2 + 2].copy_from_slice(&v);
         set(&mut t, ROOT, 0, [4, 4]);
         arrive(&mut t, n1, [2, 0]);
         arrive(&mut t, n2, [2, 4]);
@@ -128,8 +135,9 @@ mod tests {
         arrive(&mut t, n3, [2, 0]);
         set(&mut t, n3, 0, [2, 0]);
         arrive(&mut t, n4, [2, 0]);
-        t.pooled.insert((0, 0), PooledEdge { total: vec![6, 4], by_outcome: BTreeMap::from([(1, vec![4, 0]), (2, vec![2, 4])]) });
-        t.pooled.insert((1, 1), PooledEdge { total: vec![2, 0], by_outcome: BTreeMap::from([(0, vec![2, 0])]) });
+        t.pooled
+            .insert((o(0), u(0)), PooledEdge { total: vec![6, 4], by_outcome: BTreeMap::from([(o(1), vec![4, 0]), (o(2), vec![2, 4])]) });
+        t.pooled.insert((o(1), u(1)), PooledEdge { total: vec![2, 0], by_outcome: BTreeMap::from([(o(0), vec![2, 0])]) });
         (t, [n1, n2, n3, n4])
     }
 
@@ -172,10 +180,10 @@ mod tests {
     fn posteriors_sum_to_one() {
         for condition in [Condition::History, Condition::State] {
             let (t, _) = fixture(condition);
-            for node in 0..t.len() {
+            for node in t.nodes() {
                 for prior in [[0.5, 0.5], [0.25, 0.75], [0.9, 0.1]] {
                     let p = posterior(&t, &prior, node);
-                    assert!((p.iter().sum::<f64>() - 1.0).abs() <= 2.0 * f64::EPSILON, "{condition:?} node {node}: {p:?}");
+                    assert!((p.iter().sum::<f64>() - 1.0).abs() <= 2.0 * f64::EPSILON, "{condition:?} node {node:?}: {p:?}");
                 }
             }
         }
@@ -187,18 +195,18 @@ mod tests {
         let here = [0.75, 0.25];
         // (n1, u1) was tried [2, 0] times and always led to s0; outcome s1 was never seen:
         // l = [(1+0)/(4+2), (1+0)/(4+0)] = [1/6, 1/4]; ∝ [3/4·1/6, 1/4·1/4] = [1/8, 1/16] → [2/3, 1/3].
-        close(&extend(&t, &here, n1, 1, 1), &[2.0 / 3.0, 1.0 / 3.0]);
+        close(&extend(&t, &here, n1, u(1), o(1)), &[2.0 / 3.0, 1.0 / 3.0]);
         // (n1, u0) was never tried: l = [1/4, 1/4] for every outcome, so the belief is unchanged.
-        assert_eq!(extend(&t, &here, n1, 0, 3), here);
+        assert_eq!(extend(&t, &here, n1, u(0), o(3)), here);
         // Extending n1's posterior by an existing child's step gives that child's posterior.
-        close(&extend(&t, &posterior(&t, &PRIOR, n1), n1, 1, 0), &posterior(&t, &PRIOR, n3));
+        close(&extend(&t, &posterior(&t, &PRIOR, n1), n1, u(1), o(0)), &posterior(&t, &PRIOR, n3));
 
         let (t, [_, _, n3, n4]) = fixture(Condition::State);
         // (s0, u0) pooled: total [6, 4], outcome 3 (OUTSIDE) never seen: l = [1/10, 1/8], a ratio
         // of 4 : 5 → [4/9, 5/9].
-        close(&extend(&t, &PRIOR, n3, 0, 3), &[4.0 / 9.0, 5.0 / 9.0]);
+        close(&extend(&t, &PRIOR, n3, u(0), o(3)), &[4.0 / 9.0, 5.0 / 9.0]);
         // n4 is in s1, and (s1, u0) has no pooled entry at all: l = [1/4, 1/4].
-        assert_eq!(extend(&t, &here, n4, 0, 1), here);
+        assert_eq!(extend(&t, &here, n4, u(0), o(1)), here);
     }
 
     fn jtable(name: &str, value: [f64; 4]) -> JTable {

@@ -5,7 +5,7 @@
 //! tree's leaf is the BAMCP baseline.
 
 use super::posterior::{best_policy, posterior};
-use super::tree::{ROOT, Tree};
+use super::tree::{Action, NodeId, Obs, ROOT, Tree};
 use crate::grid::{self, ThetaGrid};
 use crate::learn::{JTable, Policy, rollout};
 use crate::model::{Model, Outcome, observe};
@@ -33,11 +33,11 @@ pub struct SearchInput<'a, M: Model> {
 
 /// UCT's choice at `node`: an untried action first (lowest index), else
 /// argmin Q − c·√(ln N / n), lowest index on ties.
-fn select(tree: &Tree, node: u32, c: f64) -> u32 {
-    let e = tree.edge(node, 0);
+fn select(tree: &Tree, node: NodeId, c: f64) -> Action {
+    let e = tree.edge(node, Action(0));
     let n_edges = &tree.edge_n[e..e + tree.actions as usize];
     if let Some(u) = n_edges.iter().position(|n| *n == 0) {
-        return u as u32;
+        return Action(u as u32);
     }
     let log_n = f64::from(n_edges.iter().sum::<u32>()).ln();
     let mut best = (0u32, f64::INFINITY);
@@ -47,16 +47,16 @@ fn select(tree: &Tree, node: u32, c: f64) -> u32 {
             best = (u as u32, score);
         }
     }
-    best.0
+    Action(best.0)
 }
 
-fn count(tree: &mut Tree, node: u32, action: u32, outcome: u32, child: u32, cell: usize) {
+fn count(tree: &mut Tree, node: NodeId, action: Action, outcome: Obs, child: NodeId, cell: usize) {
     let cells = tree.cells as usize;
     let edge = tree.edge(node, action);
     tree.edge_total[edge * cells + cell] += 1;
-    tree.arrivals[child as usize * cells + cell] += 1;
+    tree.arrivals[child.index() * cells + cell] += 1;
     if tree.condition == Condition::State {
-        let key = (tree.outcome[node as usize], action);
+        let key = (tree.outcome[node.index()], action);
         let pooled = tree.pooled.entry(key).or_default();
         pooled.total.resize(cells, 0);
         pooled.total[cell] += 1;
@@ -66,7 +66,7 @@ fn count(tree: &mut Tree, node: u32, action: u32, outcome: u32, child: u32, cell
 }
 
 /// The leaf's value and the transitions a rollout simulated for it.
-fn leaf_value<M: Model>(input: &SearchInput<'_, M>, tree: &Tree, node: u32, theta: f64, x: &M::State, rng: &mut Stream) -> (f64, u64) {
+fn leaf_value<M: Model>(input: &SearchInput<'_, M>, tree: &Tree, node: NodeId, theta: f64, x: &M::State, rng: &mut Stream) -> (f64, u64) {
     match input.rollout {
         Some((policy, cap)) => {
             let ending = rollout(input.model, policy, theta, x, cap, rng);
@@ -74,7 +74,7 @@ fn leaf_value<M: Model>(input: &SearchInput<'_, M>, tree: &Tree, node: u32, thet
         }
         None => {
             let belief = posterior(tree, &input.theta_grid.mass, node);
-            (best_policy(&belief, &input.jtables, tree.outcome[node as usize]).value, 0)
+            (best_policy(&belief, &input.jtables, tree.outcome[node.index()].0).value, 0)
         }
     }
 }
@@ -95,11 +95,11 @@ pub fn search<M: Model>(input: &SearchInput<'_, M>, rec: &mut impl Recorder) -> 
         spec.depth,
         spec.dirichlet_e,
         spec.condition,
-        root_state,
+        Obs(root_state),
     );
     let topic = Topic::simulation(input.name);
     let mut transitions = 0u64;
-    let mut path: Vec<(u32, u32, f64, u32)> = Vec::with_capacity(spec.depth as usize);
+    let mut path: Vec<(NodeId, Action, f64, Obs)> = Vec::with_capacity(spec.depth as usize);
     for k in 0..spec.simulations {
         if k % SIMULATIONS_PER_FLUSH == SIMULATIONS_PER_FLUSH - 1 {
             (input.tick)(u64::from(SIMULATIONS_PER_FLUSH));
@@ -111,15 +111,15 @@ pub fn search<M: Model>(input: &SearchInput<'_, M>, rec: &mut impl Recorder) -> 
         let mut node = ROOT;
         path.clear();
         let leaf = loop {
-            if tree.depth[node as usize] >= spec.depth {
+            if tree.depth[node.index()] >= spec.depth {
                 let (value, steps) = leaf_value(input, &tree, node, theta, &x, &mut rng);
                 transitions += steps;
                 break value;
             }
             let action = select(&tree, node, spec.uct_c);
-            let tr = model.step(theta, &x, action, &mut rng);
+            let tr = model.step(theta, &x, action.0, &mut rng);
             transitions += 1;
-            let outcome = observe(model, &tr);
+            let outcome = Obs(observe(model, &tr));
             let (child, created) = tree.child_or_insert(node, action, outcome);
             count(&mut tree, node, action, outcome, child, cell);
             path.push((node, action, tr.cost, outcome));
@@ -145,7 +145,7 @@ pub fn search<M: Model>(input: &SearchInput<'_, M>, rec: &mut impl Recorder) -> 
             simulation: k,
             theta,
             cell: cell as u32,
-            path: path.iter().map(|(_, u, _, o)| [*u, *o]).collect(),
+            path: path.iter().map(|(_, u, _, o)| [u.0, o.0]).collect(),
             leaf_value: leaf,
             total,
         });
@@ -167,9 +167,16 @@ mod tests {
     use std::collections::BTreeMap;
     use std::sync::atomic::{AtomicU64, Ordering};
 
+    const fn u(i: u32) -> Action {
+        Action(i)
+    }
+    const fn o(i: u32) -> Obs {
+        Obs(i)
+    }
+
     /// A tree whose root has `n` and `q` on its edges (one θ cell, one running state).
     fn root_with(n: &[u32], q: &[f64]) -> Tree {
-        let mut t = Tree::new(n.len() as u32, 1, 1, 3, 1.0, Condition::History, 0);
+        let mut t = Tree::new(n.len() as u32, 1, 1, 3, 1.0, Condition::History, o(0));
         t.edge_n.copy_from_slice(n);
         t.edge_q.copy_from_slice(q);
         t
@@ -177,11 +184,11 @@ mod tests {
 
     #[test]
     fn select_tries_the_lowest_untried_action_first() {
-        assert_eq!(select(&root_with(&[0, 0, 0], &[0.0; 3]), ROOT, 1.0), 0);
+        assert_eq!(select(&root_with(&[0, 0, 0], &[0.0; 3]), ROOT, 1.0), u(0));
         // Even a tried action with a very low Q waits until every action was tried once.
-        assert_eq!(select(&root_with(&[2, 0, 0], &[-100.0, 0.0, 0.0]), ROOT, 1.0), 1);
-        assert_eq!(select(&root_with(&[2, 1, 0], &[-100.0, -100.0, 0.0]), ROOT, 0.0), 2);
-        assert_eq!(select(&root_with(&[0, 5, 5], &[0.0, -1.0, -1.0]), ROOT, 1.0), 0);
+        assert_eq!(select(&root_with(&[2, 0, 0], &[-100.0, 0.0, 0.0]), ROOT, 1.0), u(1));
+        assert_eq!(select(&root_with(&[2, 1, 0], &[-100.0, -100.0, 0.0]), ROOT, 0.0), u(2));
+        assert_eq!(select(&root_with(&[0, 5, 5], &[0.0, -1.0, -1.0]), ROOT, 1.0), u(0));
     }
 
     #[test]
@@ -193,35 +200,35 @@ mod tests {
         // c = 1: 0.45497 > 0.05798, exploration flips the choice to the rarely tried u1
         // (the flip is at c = 0.5 / (1.44202 − 0.54503) = 0.5574).
         let t = root_with(&[7, 1], &[1.0, 1.5]);
-        assert_eq!(select(&t, ROOT, 0.0), 0);
-        assert_eq!(select(&t, ROOT, 0.5), 0);
-        assert_eq!(select(&t, ROOT, 1.0), 1);
-        assert_eq!(t.greedy(ROOT), Some(0));
+        assert_eq!(select(&t, ROOT, 0.0), u(0));
+        assert_eq!(select(&t, ROOT, 0.5), u(0));
+        assert_eq!(select(&t, ROOT, 1.0), u(1));
+        assert_eq!(t.greedy(ROOT), Some(u(0)));
     }
 
     #[test]
     fn select_breaks_exact_ties_to_the_lowest_index() {
         // Equal n: score_u = Q_u − c·√(ln 3), the same bonus, so u1 and u2 tie exactly at 1 − 1.048.
-        assert_eq!(select(&root_with(&[1, 1, 1], &[2.0, 1.0, 1.0]), ROOT, 1.0), 1);
-        assert_eq!(select(&root_with(&[4, 4, 4], &[1.0, 1.0, 1.0]), ROOT, 3.0), 0);
+        assert_eq!(select(&root_with(&[1, 1, 1], &[2.0, 1.0, 1.0]), ROOT, 1.0), u(1));
+        assert_eq!(select(&root_with(&[4, 4, 4], &[1.0, 1.0, 1.0]), ROOT, 3.0), u(0));
         // c = 0: the bonus is 0·√(…) = 0 whatever n is, so u1 (n = 2) and u2 (n = 9) tie at 1.
-        assert_eq!(select(&root_with(&[1, 2, 9], &[3.0, 1.0, 1.0]), ROOT, 0.0), 1);
+        assert_eq!(select(&root_with(&[1, 2, 9], &[3.0, 1.0, 1.0]), ROOT, 0.0), u(1));
     }
 
     #[test]
     fn count_adds_one_to_the_edge_total_and_the_childs_arrivals_per_cell() {
         // 2 actions, 3 cells, 2 running states (outcome 2 = GOAL); the root is in s1.
-        let mut t = Tree::new(2, 3, 2, 3, 1.0, Condition::History, 1);
-        let (a, _) = t.child_or_insert(ROOT, 1, 0);
-        let (g, _) = t.child_or_insert(ROOT, 1, 2);
-        count(&mut t, ROOT, 1, 0, a, 2);
-        count(&mut t, ROOT, 1, 0, a, 0);
-        count(&mut t, ROOT, 1, 2, g, 2);
-        let e = t.edge(ROOT, 1);
+        let mut t = Tree::new(2, 3, 2, 3, 1.0, Condition::History, o(1));
+        let (a, _) = t.child_or_insert(ROOT, u(1), o(0));
+        let (g, _) = t.child_or_insert(ROOT, u(1), o(2));
+        count(&mut t, ROOT, u(1), o(0), a, 2);
+        count(&mut t, ROOT, u(1), o(0), a, 0);
+        count(&mut t, ROOT, u(1), o(2), g, 2);
+        let e = t.edge(ROOT, u(1));
         assert_eq!(&t.edge_total[e * 3..e * 3 + 3], &[1, 0, 2]);
         assert_eq!(&t.edge_total[0..3], &[0, 0, 0]);
-        assert_eq!(&t.arrivals[a as usize * 3..a as usize * 3 + 3], &[1, 0, 1]);
-        assert_eq!(&t.arrivals[g as usize * 3..g as usize * 3 + 3], &[0, 0, 1]);
+        assert_eq!(&t.arrivals[a.index() * 3..a.index() * 3 + 3], &[1, 0, 1]);
+        assert_eq!(&t.arrivals[g.index() * 3..g.index() * 3 + 3], &[0, 0, 1]);
         assert_eq!(t.arrivals_total(ROOT), 0);
         // `count` leaves visits and Q to the backup.
         assert_eq!((t.edge_n[e], t.edge_q[e]), (0, 0.0));
@@ -230,26 +237,26 @@ mod tests {
 
     #[test]
     fn count_pools_by_the_nodes_state_and_action_under_condition_state() {
-        let mut t = Tree::new(2, 3, 2, 3, 1.0, Condition::State, 1);
-        let (a, _) = t.child_or_insert(ROOT, 1, 0); // s1 —u1→ s0
-        let (g, _) = t.child_or_insert(ROOT, 1, 2); // s1 —u1→ GOAL
-        let (b, _) = t.child_or_insert(a, 0, 1); // s0 —u0→ s1
-        let (c, _) = t.child_or_insert(b, 1, 0); // s1 —u1→ s0, a second (s1, u1) edge
-        count(&mut t, ROOT, 1, 0, a, 2);
-        count(&mut t, ROOT, 1, 2, g, 2);
-        count(&mut t, a, 0, 1, b, 0);
-        count(&mut t, b, 1, 0, c, 0);
+        let mut t = Tree::new(2, 3, 2, 3, 1.0, Condition::State, o(1));
+        let (a, _) = t.child_or_insert(ROOT, u(1), o(0)); // s1 —u1→ s0
+        let (g, _) = t.child_or_insert(ROOT, u(1), o(2)); // s1 —u1→ GOAL
+        let (b, _) = t.child_or_insert(a, u(0), o(1)); // s0 —u0→ s1
+        let (c, _) = t.child_or_insert(b, u(1), o(0)); // s1 —u1→ s0, a second (s1, u1) edge
+        count(&mut t, ROOT, u(1), o(0), a, 2);
+        count(&mut t, ROOT, u(1), o(2), g, 2);
+        count(&mut t, a, u(0), o(1), b, 0);
+        count(&mut t, b, u(1), o(0), c, 0);
         // (s1, u1) = root's edge + b's edge: totals [0, 0, 2] + [1, 0, 0].
-        let s1u1 = &t.pooled[&(1, 1)];
+        let s1u1 = &t.pooled[&(o(1), u(1))];
         assert_eq!(s1u1.total, vec![1, 0, 2]);
-        assert_eq!(s1u1.by_outcome, BTreeMap::from([(0, vec![1, 0, 1]), (2, vec![0, 0, 1])]));
-        let s0u0 = &t.pooled[&(0, 0)];
-        assert_eq!((s0u0.total.clone(), s0u0.by_outcome.clone()), (vec![1, 0, 0], BTreeMap::from([(1, vec![1, 0, 0])])));
+        assert_eq!(s1u1.by_outcome, BTreeMap::from([(o(0), vec![1, 0, 1]), (o(2), vec![0, 0, 1])]));
+        let s0u0 = &t.pooled[&(o(0), u(0))];
+        assert_eq!((s0u0.total.clone(), s0u0.by_outcome.clone()), (vec![1, 0, 0], BTreeMap::from([(o(1), vec![1, 0, 0])])));
         assert_eq!(t.pooled.len(), 2);
         // The per-edge counts are kept as well.
-        let e = t.edge(ROOT, 1);
+        let e = t.edge(ROOT, u(1));
         assert_eq!(&t.edge_total[e * 3..e * 3 + 3], &[0, 0, 2]);
-        assert_eq!(&t.arrivals[c as usize * 3..c as usize * 3 + 3], &[1, 0, 0]);
+        assert_eq!(&t.arrivals[c.index() * 3..c.index() * 3 + 3], &[1, 0, 0]);
     }
 
     /// A deterministic two-state line that ignores θ: `step` (u0) from s costs s + 1 and moves to
@@ -361,8 +368,8 @@ mod tests {
             ]
         );
         assert_eq!(tree.len(), 5);
-        assert_eq!(tree.path(3), vec![(0, 1), (0, 1)]);
-        assert_eq!(tree.path(4), vec![(0, 1), (1, 2)]);
+        assert_eq!(tree.path(NodeId(3)), vec![(u(0), o(1)), (u(0), o(1))]);
+        assert_eq!(tree.path(NodeId(4)), vec![(u(0), o(1)), (u(1), o(2))]);
         // Edges: root = 0, 1; node 1 = 2, 3; nodes 2, 3, 4 were never left.
         assert_eq!(tree.edge_n, vec![4, 1, 2, 1, 0, 0, 0, 0, 0, 0]);
         assert_eq!(tree.edge_q, vec![5.0, 6.0, 4.0, 6.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]);

@@ -8,7 +8,7 @@ use crate::grid::ThetaGrid;
 use crate::learn::JTable;
 use crate::log::RunLog;
 use crate::model::{Describe, outcome_label};
-use crate::plan::{ROOT, Tree, best_policy, posterior};
+use crate::plan::{Action, NodeId, ROOT, Tree, best_policy, posterior};
 use crate::scenario::Scenario;
 use serde::Serialize;
 
@@ -107,12 +107,12 @@ impl LoggedTree {
     }
 
     /// The leaf rule's pick at `node`, for a Bayesian-leaf tree and a non-terminal node.
-    fn leaf(&self, node: u32, belief: &[f64]) -> Option<LeafView> {
+    fn leaf(&self, node: NodeId, belief: &[f64]) -> Option<LeafView> {
         if self.jtables.is_empty() || self.tree.is_terminal(node) {
             return None;
         }
         let refs: Vec<&JTable> = self.jtables.iter().collect();
-        let choice = best_policy(belief, &refs, self.tree.outcome[node as usize]);
+        let choice = best_policy(belief, &refs, self.tree.outcome[node.index()].0);
         Some(LeafView { policy: self.set[choice.policy].clone(), value: choice.value })
     }
 
@@ -136,7 +136,8 @@ impl LoggedTree {
                 if self.jtables.is_empty() {
                     return Err(Error::Usage(format!("--leaf-picks: tree `{}` has a rollout leaf, not the Bayesian leaf rule", self.name)));
                 }
-                let mut found: Vec<(u32, u32)> = (0..tree.len())
+                let mut found: Vec<(u32, NodeId)> = tree
+                    .nodes()
                     .filter(|n| self.leaf(*n, &posterior(tree, &self.grid.mass, *n)).is_some_and(|l| l.policy == policy))
                     .map(|n| (tree.visits(n) + tree.arrivals_total(n), n))
                     .collect();
@@ -147,22 +148,23 @@ impl LoggedTree {
         Ok(nodes.into_iter().map(|n| self.describe(model, n)).collect())
     }
 
-    fn describe(&self, model: &dyn Describe, node: u32) -> NodeView {
+    fn describe(&self, model: &dyn Describe, node: NodeId) -> NodeView {
         let (tree, grid) = (&self.tree, &self.grid);
-        let action = |u: u32| model.actions()[u as usize].to_string();
+        let action = |u: Action| model.actions()[u.0 as usize].to_string();
         let belief = posterior(tree, &grid.mass, node);
-        let path: Vec<String> = tree.path(node).iter().map(|(u, o)| format!("{},{}", action(*u), outcome_label(model, *o))).collect();
+        let path: Vec<String> = tree.path(node).iter().map(|(u, o)| format!("{},{}", action(*u), outcome_label(model, o.0))).collect();
         NodeView {
-            id: node,
-            parent: (node != ROOT).then(|| tree.parent[node as usize]),
-            via: (node != ROOT).then(|| action(tree.action[node as usize])),
+            id: node.0,
+            parent: (node != ROOT).then(|| tree.parent[node.index()].0),
+            via: (node != ROOT).then(|| action(tree.action[node.index()])),
             path: path.join(","),
-            depth: tree.depth[node as usize],
-            state: outcome_label(model, tree.outcome[node as usize]),
+            depth: tree.depth[node.index()],
+            state: outcome_label(model, tree.outcome[node.index()].0),
             n: tree.visits(node),
             arrivals: tree.arrivals_total(node),
             greedy: tree.greedy(node).map(action),
-            actions: (0..tree.actions)
+            actions: tree
+                .all_actions()
                 .map(|u| {
                     let e = tree.edge(node, u);
                     ActionView { action: action(u), n: tree.edge_n[e], q: tree.edge_q[e], children: tree.children[e].len() }
@@ -175,7 +177,7 @@ impl LoggedTree {
 }
 
 /// The node at a readable path (action,outcome,… with outcomes as printed), or the root.
-fn resolve(model: &dyn Describe, tree: &Tree, path: Option<&str>) -> Result<u32> {
+fn resolve(model: &dyn Describe, tree: &Tree, path: Option<&str>) -> Result<NodeId> {
     let Some(path) = path.filter(|p| !p.is_empty()) else { return Ok(ROOT) };
     let parts = split_path(path);
     let mut node = ROOT;
@@ -184,17 +186,17 @@ fn resolve(model: &dyn Describe, tree: &Tree, path: Option<&str>) -> Result<u32>
             .actions()
             .iter()
             .position(|a| *a == pair[0])
-            .ok_or_else(|| Error::Usage(format!("--path: expected an action ({}), found `{}`", model.actions().join(", "), pair[0])))?
-            as u32;
+            .ok_or_else(|| Error::Usage(format!("--path: expected an action ({}), found `{}`", model.actions().join(", "), pair[0])))?;
+        let action = Action(action as u32);
         let Some(label) = pair.get(1) else {
             return Err(Error::Usage(format!("--path: `{}` needs the outcome that followed it", pair[0])));
         };
         let kids = &tree.children[tree.edge(node, action)];
-        let found = kids.iter().find(|(o, _)| outcome_label(model, *o) == *label);
+        let found = kids.iter().find(|(o, _)| outcome_label(model, o.0) == *label);
         node = match found {
             Some((_, child)) => *child,
             None => {
-                let known: Vec<String> = kids.iter().map(|(o, _)| outcome_label(model, *o)).collect();
+                let known: Vec<String> = kids.iter().map(|(o, _)| outcome_label(model, o.0)).collect();
                 return Err(Error::Usage(format!("--path: after `{}` expected one of [{}], found `{label}`", pair[0], known.join(", "))));
             }
         };
@@ -220,12 +222,13 @@ fn split_path(path: &str) -> Vec<&str> {
     parts
 }
 
-fn collect(tree: &Tree, node: u32, depth: u32, top: Option<usize>, out: &mut Vec<u32>) {
+fn collect(tree: &Tree, node: NodeId, depth: u32, top: Option<usize>, out: &mut Vec<NodeId>) {
     out.push(node);
     if depth == 0 {
         return;
     }
-    let mut kids: Vec<(u32, u32)> = (0..tree.actions)
+    let mut kids: Vec<(u32, NodeId)> = tree
+        .all_actions()
         .flat_map(|u| tree.children[tree.edge(node, u)].iter().map(|(_, c)| (tree.visits(*c) + tree.arrivals_total(*c), *c)))
         .collect();
     kids.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));

@@ -5,11 +5,11 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::common::{run, scenario};
-use tenon::plan::{ROOT, Tree};
+use tenon::plan::{Action, Obs, ROOT, Tree};
 
 /// Root Q values of a tree: (action, visits, Q).
 fn root_q(tree: &Tree) -> Vec<(u32, u32, f64)> {
-    (0..tree.actions).map(|u| (u, tree.edge_n[tree.edge(ROOT, u)], tree.edge_q[tree.edge(ROOT, u)])).collect()
+    tree.all_actions().map(|u| (u.0, tree.edge_n[tree.edge(ROOT, u)], tree.edge_q[tree.edge(ROOT, u)])).collect()
 }
 
 // ---------------------------------------------------------------- tiger
@@ -97,7 +97,7 @@ fn tiger_root_values_match_the_exact_depth_3_values() {
     let exact = tiger_q(0.5, 0, 0, 3, &js);
     let tree = &out.trees["tree-d3"];
     let got = root_q(tree);
-    assert_eq!(tree.greedy(ROOT), Some(0), "listen first: {got:?}");
+    assert_eq!(tree.greedy(ROOT), Some(Action(0)), "listen first: {got:?}");
     assert!((got[0].2 - exact[0]).abs() < 0.15, "listen: tree {got:?} exact {exact:?}");
     for u in [1, 2] {
         let (_, n, q) = got[u];
@@ -105,7 +105,7 @@ fn tiger_root_values_match_the_exact_depth_3_values() {
         assert!((q - exact[u]).abs() < tolerance, "action {u}: tree {q} (n = {n}) exact {} ± {tolerance}", exact[u]);
     }
     // One level down: after hearing the tiger on the left, the best value matches too.
-    let heard_left = tree.child(ROOT, 0, 1).expect("listen → heard-left exists");
+    let heard_left = tree.child(ROOT, Action(0), Obs(1)).expect("listen → heard-left exists");
     let b = 0.5 * ACC / (0.5 * ACC + 0.5 * (1.0 - ACC));
     let exact_v = tiger_v(b, 1, 1, 3, &js);
     let best = tree.greedy(heard_left).unwrap();
@@ -248,7 +248,7 @@ fn chain_tree_matches_exact_values_and_beats_the_robust_policy() {
         let best = tree.greedy(ROOT).unwrap();
         let exact_best = (0..5).min_by(|a, b| exact[*a].total_cmp(&exact[*b])).unwrap();
         let q = tree.edge_q[tree.edge(ROOT, best)];
-        assert_eq!(best as usize, exact_best, "{name}: tree {:?} exact {exact:?}", root_q(tree));
+        assert_eq!(best.0 as usize, exact_best, "{name}: tree {:?} exact {exact:?}", root_q(tree));
         assert!((q - exact[exact_best]).abs() < 0.1, "{name}: tree {q} exact {}", exact[exact_best]);
     }
     let bayes = chain_bayes_value();
