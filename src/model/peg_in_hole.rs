@@ -8,7 +8,7 @@
 //! rest, zero velocity, hand pose), so it is a pure function of (θ, state, action) and any
 //! logged transition can be re-run on its own.
 
-use super::wrist::{TipPose, Wrist};
+use super::wrist::{TipPose, Vector2, Wrist};
 use super::{Describe, Model, Outcome, Transition, Work};
 use crate::grid::StateGrid;
 use crate::rng::Stream;
@@ -145,7 +145,7 @@ impl PegInHole {
             world.insert_collider(collider, Some(fixed));
         }
         let centre = peg.along(p.peg_length_m / 2.0);
-        let body = RigidBodyBuilder::dynamic().pose(Pose::new(Vector::new(centre[0], centre[1]), peg.angle)).can_sleep(false);
+        let body = RigidBodyBuilder::dynamic().pose(Pose::new(Vector::new(centre.x, centre.y), peg.angle)).can_sleep(false);
         let collider =
             ColliderBuilder::cuboid(p.peg_width_m / 2.0, p.peg_length_m / 2.0).mass(p.peg_mass_kg).friction(p.friction).restitution(0.0);
         let (handle, _) = world.insert(body, collider);
@@ -166,11 +166,11 @@ impl PegInHole {
         let grip = peg.along(self.p.peg_length_m);
         let body = &mut world.bodies[handle];
         let (v, w, com) = (body.linvel(), body.angvel(), body.center_of_mass());
-        let grip_velocity = [v.x - w * (grip[1] - com.y), v.y + w * (grip[0] - com.x)];
+        let grip_velocity = Vector2::new(v.x - w * (grip.y - com.y), v.y + w * (grip.x - com.x));
         let (force, torque) = self.wrist.wrench(hand, rate, &peg, grip_velocity, w);
         body.reset_forces(true);
         body.reset_torques(true);
-        body.add_force_at_point(Vector::new(force[0], force[1]), Vector::new(grip[0], grip[1]), true);
+        body.add_force_at_point(Vector::new(force.x, force.y), Vector::new(grip.x, grip.y), true);
         body.add_torque(torque, true);
         world.step();
     }
@@ -203,7 +203,7 @@ impl PegInHole {
         hold_capped: bool,
     ) -> PegState {
         let peg = self.tip_of(world, handle);
-        let weight = [0.0, -self.p.peg_mass_kg * self.p.gravity_m_per_s2];
+        let weight = Vector2::new(0.0, -self.p.peg_mass_kg * self.p.gravity_m_per_s2);
         let wrench = self.wrist.contact_wrench(&tip(&hand), &peg, weight);
         PegState { peg: [peg.x, peg.y, peg.angle], hand, wrench, physics_steps, hold_capped }
     }

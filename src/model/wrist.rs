@@ -2,6 +2,15 @@
 //! is an explicit spring-damper from the commanded hand pose to the peg's grip point; at rest the
 //! contact wrench is whatever balances the spring and gravity, so the sensor is a pure function of
 //! the poses — no contact impulses, no solver velocities.
+//!
+//! Vectors are nalgebra's, through rapier's re-export (rapier's own `Vector` is glam's). Every
+//! nalgebra operation used here is componentwise or `perp` (`a.x * b.y - a.y * b.x`), so each
+//! expression rounds exactly as the scalar code it replaced: the physics digests do not move.
+
+use rapier2d_f64::na;
+
+/// A 2-D vector (m, N or m/s).
+pub type Vector2 = na::Vector2<f64>;
 
 /// A planar pose of the peg's tip (bottom centre): x, y, angle (0 = upright, ccw positive).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -22,23 +31,29 @@ pub struct Wrist {
     pub length: f64,
 }
 
-/// 2-D cross product a × b.
-pub fn cross(a: [f64; 2], b: [f64; 2]) -> f64 {
-    a[0] * b[1] - a[1] * b[0]
-}
-
 impl TipPose {
+    /// The tip's position.
+    fn position(&self) -> Vector2 {
+        Vector2::new(self.x, self.y)
+    }
+
+    /// The unit vector up the peg's axis, (−sin, cos): `along` adds `length` times it, which
+    /// rounds as `x − length·sin`, `y + length·cos` (negation is exact).
+    fn axis(&self) -> Vector2 {
+        Vector2::new(-self.angle.sin(), self.angle.cos())
+    }
+
     /// The point `length` up the peg's axis from the tip.
-    pub fn along(&self, length: f64) -> [f64; 2] {
-        [self.x - length * self.angle.sin(), self.y + length * self.angle.cos()]
+    pub fn along(&self, length: f64) -> Vector2 {
+        self.position() + length * self.axis()
     }
 }
 
 impl Wrist {
     /// Spring force on the peg at its grip point and spring torque, from poses alone.
-    pub fn spring(&self, hand: &TipPose, peg: &TipPose) -> ([f64; 2], f64) {
+    pub fn spring(&self, hand: &TipPose, peg: &TipPose) -> (Vector2, f64) {
         let (gh, gp) = (hand.along(self.length), peg.along(self.length));
-        ([self.k * (gh[0] - gp[0]), self.k * (gh[1] - gp[1])], self.k_angle * (hand.angle - peg.angle))
+        (self.k * (gh - gp), self.k_angle * (hand.angle - peg.angle))
     }
 
     /// Spring plus damper: the wrench applied every physics step. `hand_rate` is the hand's
@@ -48,35 +63,32 @@ impl Wrist {
         hand: &TipPose,
         hand_rate: [f64; 3],
         peg: &TipPose,
-        grip_velocity: [f64; 2],
+        grip_velocity: Vector2,
         angular_velocity: f64,
-    ) -> ([f64; 2], f64) {
+    ) -> (Vector2, f64) {
         let (spring, torque) = self.spring(hand, peg);
-        // The hand's grip point moves with its tip and turns about it.
-        let (s, c) = (hand.angle.sin(), hand.angle.cos());
-        let hand_grip_velocity = [hand_rate[0] - self.length * c * hand_rate[2], hand_rate[1] - self.length * s * hand_rate[2]];
-        (
-            [
-                spring[0] + self.c * (hand_grip_velocity[0] - grip_velocity[0]),
-                spring[1] + self.c * (hand_grip_velocity[1] - grip_velocity[1]),
-            ],
-            torque + self.c_angle * (hand_rate[2] - angular_velocity),
-        )
+        let hand_grip_velocity = Vector2::new(hand_rate[0], hand_rate[1]) - self.turning(hand) * hand_rate[2];
+        (spring + self.c * (hand_grip_velocity - grip_velocity), torque + self.c_angle * (hand_rate[2] - angular_velocity))
+    }
+
+    /// The hand's grip point moves with its tip and turns about it: its velocity is the tip's
+    /// minus this times the turn rate. (length·cos, length·sin) is the grip lever turned a
+    /// quarter clockwise; it is scaled by length before the rate because the physics rounds
+    /// (length·cos)·rate — length·rate first moves the pinned walk digest.
+    fn turning(&self, hand: &TipPose) -> Vector2 {
+        self.length * Vector2::new(hand.angle.cos(), hand.angle.sin())
     }
 
     /// The contact wrench the workpiece exerts on the peg at rest, about the tip:
     /// f = −(F_spring + m·g), τ = −(T_spring + (grip − tip) × F_spring + (com − tip) × m·g).
     /// Free space reads (0, 0, 0); fy > 0 when pushed up; τ > 0 when the support is right of the tip.
-    pub fn contact_wrench(&self, hand: &TipPose, peg: &TipPose, weight: [f64; 2]) -> [f64; 3] {
+    pub fn contact_wrench(&self, hand: &TipPose, peg: &TipPose, weight: Vector2) -> [f64; 3] {
         let (spring, torque) = self.spring(hand, peg);
-        let grip = peg.along(self.length);
-        let com = peg.along(self.length / 2.0);
-        let lever_grip = [grip[0] - peg.x, grip[1] - peg.y];
-        let lever_com = [com[0] - peg.x, com[1] - peg.y];
-        let fx = -(spring[0] + weight[0]);
-        let fy = -(spring[1] + weight[1]);
-        let tau = -(torque + cross(lever_grip, spring) + cross(lever_com, weight));
-        [fx, fy, tau]
+        let lever_grip = peg.along(self.length) - peg.position();
+        let lever_com = peg.along(self.length / 2.0) - peg.position();
+        let f = -(spring + weight);
+        let tau = -(torque + lever_grip.perp(&spring) + lever_com.perp(&weight));
+        [f.x, f.y, tau]
     }
 }
 
@@ -92,7 +104,7 @@ mod tests {
         let hand = TipPose { x: 0.0, y: 0.0, angle: 0.0 };
         let sag = m / WRIST.k;
         let peg = TipPose { x: 0.0, y: -sag, angle: 0.0 };
-        let f = WRIST.contact_wrench(&hand, &peg, [0.0, -m]);
+        let f = WRIST.contact_wrench(&hand, &peg, Vector2::new(0.0, -m));
         assert!(f.iter().all(|v| v.abs() < 1e-12), "{f:?}");
     }
 
@@ -100,7 +112,7 @@ mod tests {
     fn pushing_down_on_a_support_reads_positive_fy() {
         let hand = TipPose { x: 0.0, y: -0.002, angle: 0.0 };
         let peg = TipPose { x: 0.0, y: 0.0, angle: 0.0 };
-        let f = WRIST.contact_wrench(&hand, &peg, [0.0, -0.2943]);
+        let f = WRIST.contact_wrench(&hand, &peg, Vector2::new(0.0, -0.2943));
         assert!((f[1] - (2.0 + 0.2943)).abs() < 1e-9 && f[0].abs() < 1e-12 && f[2].abs() < 1e-12, "{f:?}");
     }
 }
