@@ -207,7 +207,9 @@ impl crate::model::WithModel for StageJob<'_, '_> {
                 "--stage policies: policies are derived from the learners' Q tables; replay `learn` (or the whole run)".into(),
             ));
         }
-        crate::pipeline::run_stage(model, self.scenario, self.stage, &mut out, self.rec, self.progress);
+        let theta_grid = crate::grid::ThetaGrid::of(&self.scenario.theta);
+        let cx = crate::pipeline::StageContext { model, scenario: self.scenario, theta_grid: &theta_grid, progress: self.progress };
+        crate::pipeline::run_stage(&cx, self.stage, &mut out, self.rec);
         Ok(())
     }
 }

@@ -18,7 +18,7 @@ use crate::model::{Model, WithModel};
 use crate::plan::{Deployed, Handoff, Replanner, Tree};
 use crate::record::{DigestRecord, Message, RecordExt, Recorder, Stage, Topic};
 use crate::scenario::{Row, Scenario, TreeSpec};
-use stages::StageContext;
+pub use stages::StageContext;
 use std::collections::BTreeMap;
 
 /// Everything a run produced.
@@ -108,8 +108,9 @@ pub fn run_with<M: Model>(
             &[Stage::Tree, Stage::Eval]
         }
     };
+    let theta_grid = ThetaGrid::of(&scenario.theta);
     for stage in stages {
-        run_stage(model, scenario, *stage, &mut out, rec, progress);
+        run_stage(&StageContext { model, scenario, theta_grid: &theta_grid, progress }, *stage, &mut out, rec);
     }
     let run_digest = codec::digest(&out.digests);
     note_digest(rec, &mut out, "run", run_digest);
@@ -119,14 +120,7 @@ pub fn run_with<M: Model>(
 
 /// Runs one stage, reading what earlier stages left in `out` and adding its own results and
 /// its timing.
-pub fn run_stage<M: Model>(
-    model: &M,
-    scenario: &Scenario,
-    stage: Stage,
-    out: &mut RunOutput,
-    rec: &mut (dyn Recorder + Send),
-    progress: &dyn Progress,
-) {
+pub fn run_stage<M: Model>(cx: &StageContext<'_, M>, stage: Stage, out: &mut RunOutput, rec: &mut (dyn Recorder + Send)) {
     let body = match stage {
         Stage::Learn => stages::learn_stage,
         Stage::Policy => stages::policy_stage,
@@ -134,10 +128,9 @@ pub fn run_stage<M: Model>(
         Stage::Tree => stages::tree_stage,
         Stage::Eval => stages::eval_stage,
     };
-    let theta_grid = ThetaGrid::of(&scenario.theta);
-    let clock = timing::Clock::start(model);
-    let transitions = body(&StageContext { model, scenario, theta_grid: &theta_grid, progress }, out, rec);
-    out.timings.push(clock.stop(model, stage.name(), transitions));
+    let clock = timing::Clock::start(cx.model);
+    let transitions = body(cx, out, rec);
+    out.timings.push(clock.stop(cx.model, stage.name(), transitions));
 }
 
 /// Records a stage's digest in the output and on `/digest`, the moment it is known, so a
