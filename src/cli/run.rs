@@ -1,10 +1,10 @@
 //! `tenon run`: the whole experiment, into a run directory.
 
 use super::progress::Bars;
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::log::{McapRecorder, RunMetadata, read_run};
 use crate::record::{NullRecorder, Recorder};
-use crate::report::{table_rows, table1, timings_md, write_run_dir};
+use crate::report::{RunDir, table_rows, table1, timings_md, write_run_dir};
 use crate::scenario::declared_profiles;
 use clap::Args;
 use std::path::PathBuf;
@@ -30,6 +30,10 @@ pub struct RunArgs {
     /// [trees], [replanners] and [evaluation]. Digests equal those of a full run.
     #[arg(long)]
     reuse: Option<PathBuf>,
+    /// Replace the run already in `--out` (its files are removed first). Without it, a directory
+    /// that holds a finished or killed run is refused.
+    #[arg(long)]
+    force: bool,
     /// Test hook: after every log flush, append the number of messages on disk to this file.
     #[arg(long, hide = true)]
     flush_trace: Option<PathBuf>,
@@ -52,7 +56,8 @@ pub fn run(args: RunArgs) -> Result<()> {
         None => None,
     };
     let dir = args.out.unwrap_or_else(|| PathBuf::from(format!("runs/{}-{}-{}", scenario.name, profile_name, scenario.seed)));
-    std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
+    // Held until the run directory is complete: no second writer, no mix of two runs' files.
+    let _claim = RunDir::claim(&dir, args.force)?;
     let (pool, threads) = super::thread_pool(args.threads)?;
     let mcap_path = dir.join("run.mcap");
     let mut mcap = match level {
@@ -71,10 +76,7 @@ pub fn run(args: RunArgs) -> Result<()> {
             }
             Some(recorder)
         }
-        None => {
-            let _ = std::fs::remove_file(&mcap_path);
-            None
-        }
+        None => None,
     };
     let clock = std::time::Instant::now();
     let bars = Bars::new();

@@ -48,7 +48,9 @@ impl McapRecorder {
     /// Opens `<target>.part` and writes the header and the metadata record.
     pub fn create(target: &Path, meta: &RunMetadata) -> Result<McapRecorder> {
         let part = PathBuf::from(format!("{}.part", target.display()));
-        let file = File::create(&part).map_err(|e| Error::io(&part, e))?;
+        // Exclusively: a `.part` that exists belongs to another writer (or to a killed run the
+        // run directory's claim did not clear), and two writers must never share a file.
+        let file = File::create_new(&part).map_err(|e| Error::io(&part, e))?;
         let mut writer = mcap::WriteOptions::new()
             .library(format!("tenon {}", env!("CARGO_PKG_VERSION")))
             .profile("tenon")

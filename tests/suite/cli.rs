@@ -146,3 +146,42 @@ fn render_draws_figure1_for_three_thetas_and_refuses_other_models() {
     assert!(err.contains("render draws the peg-in-hole model"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn a_run_directory_has_one_writer_and_is_replaced_only_with_force() {
+    let dir = std::env::temp_dir().join(format!("tenon-cli-rundir-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let tiger = root().join("scenarios/tiger.toml");
+    let run = |log: &str, force: bool| {
+        let mut args = vec!["run", tiger.to_str().unwrap(), "--profile", "ci", "--log", log, "--out", dir.to_str().unwrap()];
+        args.extend(force.then_some("--force"));
+        tenon(&args)
+    };
+    // While another process holds the directory's lock, a run is refused and writes nothing.
+    std::fs::create_dir_all(&dir).unwrap();
+    let lock = std::fs::File::create(dir.join(tenon::report::LOCK_FILE)).unwrap();
+    lock.lock().unwrap();
+    let (code, _, err) = run("summary", true);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("another tenon run is writing this directory"), "{err}");
+    assert!(!dir.join("run.mcap.part").exists() && !dir.join("run.mcap").exists());
+    drop(lock);
+
+    let (code, _, err) = run("summary", false);
+    assert_eq!(code, 0, "{err}");
+    let digests = std::fs::read(dir.join("digests.json")).unwrap();
+    // A finished run is not replaced without a word...
+    let (code, _, err) = run("summary", false);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains(&format!("--out {}: the directory holds a finished run; pass --force", dir.display())), "{err}");
+    assert_eq!(std::fs::read(dir.join("digests.json")).unwrap(), digests);
+    // ...and with --force nothing of the old run stays: not a figure another scenario drew, not
+    // the old run.mcap under --log off.
+    std::fs::write(dir.join("figure1.svg"), "<svg/>").unwrap();
+    let (code, _, err) = run("off", true);
+    assert_eq!(code, 0, "{err}");
+    assert!(!dir.join("figure1.svg").exists(), "the earlier run's figure is gone");
+    assert!(!dir.join("run.mcap").exists(), "--log off leaves no run.mcap of an earlier run");
+    assert_eq!(std::fs::read(dir.join("digests.json")).unwrap(), digests, "same scenario, same digests");
+    let _ = std::fs::remove_dir_all(&dir);
+}
