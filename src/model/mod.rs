@@ -191,8 +191,10 @@ pub fn check(scenario: &Scenario) -> Result<(), Invalid> {
             }
         }
         ModelSpec::Chain { length, crawl_success, probe_cost } => {
-            if *length == 0 {
-                return Err(Invalid::at("model.length", "a positive number of cells", "0"));
+            // 4 probe signals per cell, 5 actions: the Q tables' size bounds the length.
+            let max = crate::scenario::limits::STATE_ACTIONS / 20;
+            if *length == 0 || u64::from(*length) > max {
+                return Err(Invalid::at("model.length", format!("a number of cells from 1 to {max}"), length.to_string()));
             }
             if !(*crawl_success > 0.0 && *crawl_success <= 1.0) {
                 return Err(Invalid::at("model.crawl_success", "a probability in (0, 1]", crawl_success.to_string()));
@@ -242,6 +244,15 @@ fn check_peg(p: &crate::scenario::PegParams, scenario: &Scenario) -> Result<(), 
             return Err(Invalid::at(&format!("model.{name}"), expected, value.to_string()));
         }
     }
+    // Times bound the physics steps of a transition and of the hang that makes s0; the explicit
+    // wrist spring diverges above dt ≈ 1.5 ms (PEG_IN_HOLE.md Appendix A).
+    for (name, value, max) in
+        [("dt_s", p.dt_s, 0.0015), ("ramp_s", p.ramp_s, 1.0), ("hold_cap_s", p.hold_cap_s, 10.0), ("hang_s", p.hang_s, 10.0)]
+    {
+        if value > max {
+            return Err(Invalid::at(&format!("model.{name}"), format!("at most {max} s"), value.to_string()));
+        }
+    }
     if p.chamfer_m >= p.hole_depth_m || p.hole_depth_m >= p.block_height_m {
         return Err(Invalid::at("model.hole_depth_m", "chamfer < hole depth < block height", p.hole_depth_m.to_string()));
     }
@@ -254,7 +265,19 @@ fn check_peg(p: &crate::scenario::PegParams, scenario: &Scenario) -> Result<(), 
         return Err(Invalid::at("model.train_start_probability", "a probability in [0, 1]", p.train_start_probability.to_string()));
     }
     match &scenario.state_grid {
-        Some(grid) if grid.axes.len() == 6 => Ok(()),
+        Some(grid) if grid.axes.len() == 6 => {
+            // In u64: two 65,536-edge axes already overflow a u32 state count.
+            let states: u64 = grid.axes.iter().map(|a| a.edges.len() as u64 + 1).product();
+            let max = crate::scenario::limits::STATE_ACTIONS / 6; // six actions
+            if states > max {
+                return Err(Invalid::at(
+                    "state_grid.axes",
+                    format!("at most {max} discrete states (the product of bins per axis)"),
+                    states.to_string(),
+                ));
+            }
+            Ok(())
+        }
         Some(grid) => Err(Invalid::at("state_grid.axes", "6 axes: x, y, angle, fx, fy, torque", format!("{} axes", grid.axes.len()))),
         None => Err(Invalid::at("state_grid", "a [state_grid] with 6 axes", "none")),
     }

@@ -59,6 +59,8 @@ pub fn load_str(text: &str, file: &str, profile: Option<&str>, check: &ModelChec
             overlay(&mut scratch, table, &mut path, &mut Vec::new()).map_err(|bad| bad.locate(file, &index))?;
         }
     }
+    // TOML can spell `nan` and `inf`; no number of a scenario may be either.
+    finite_numbers(&Value::Table(merged.clone()), &mut Vec::new()).map_err(|bad| relocate(bad, &overridden).locate(file, &index))?;
     // Re-read the merged document as text so a type error introduced by a profile comes back
     // with a span, hence a field path, which then points at the profile's line.
     let merged_text = toml::to_string(&merged).expect("a TOML table always serialises");
@@ -72,6 +74,26 @@ pub fn load_str(text: &str, file: &str, profile: Option<&str>, check: &ModelChec
     scenario.profiles.clear();
     validate(&scenario).and_then(|()| check(&scenario)).map_err(|bad| relocate(bad, &overridden).locate(file, &index))?;
     Ok(scenario)
+}
+
+/// The first number in `value` that is NaN or infinite, as a located failure.
+fn finite_numbers(value: &Value, path: &mut Vec<String>) -> Result<(), Invalid> {
+    match value {
+        Value::Float(x) if !x.is_finite() => Err(Invalid::new(path.clone(), "a finite number", x.to_string())),
+        Value::Table(table) => table.iter().try_for_each(|(key, v)| {
+            path.push(key.clone());
+            let found = finite_numbers(v, path);
+            path.pop();
+            found
+        }),
+        Value::Array(items) => items.iter().enumerate().try_for_each(|(i, v)| {
+            path.push(i.to_string());
+            let found = finite_numbers(v, path);
+            path.pop();
+            found
+        }),
+        _ => Ok(()),
+    }
 }
 
 /// Points a failure in an overridden field at the profile line that set it.

@@ -10,7 +10,7 @@ pub use load::{ModelCheck, PROFILES_KEY, declared_profiles, load_file, load_str}
 pub use locate::line_column;
 pub use peg::PegParams;
 pub use types::*;
-pub use validate::{Invalid, increasing};
+pub use validate::{Invalid, increasing, limits};
 
 impl Scenario {
     /// The resolved scenario as TOML: what `tenon check` prints and the run log stores.

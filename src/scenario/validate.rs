@@ -32,6 +32,30 @@ fn positive(path: &str, value: u32) -> Check {
     Ok(())
 }
 
+/// Upper bounds on the sizes a scenario may ask for: far above any run in the paper's range, low
+/// enough that no allocation or loop they imply can exhaust a machine or run for days.
+pub mod limits {
+    /// Episodes of a learner, a J-table cell or the evaluation; simulations of a tree.
+    pub const EPISODES: u32 = 100_000_000;
+    /// Transitions of one episode (learning, J tables, evaluation, rollouts).
+    pub const STEP_CAP: u32 = 100_000;
+    /// Depth of a search tree.
+    pub const DEPTH: u32 = 100;
+    /// Re-solves and sweeps of certainty equivalence.
+    pub const SWEEPS: u32 = 1_000_000;
+    /// Discrete states × actions of a model (the Q tables' size: 16 M entries, 128 MB of f64).
+    pub const STATE_ACTIONS: u64 = 1 << 24;
+}
+
+/// A count from 1 to `max`.
+fn count(path: &str, value: u32, max: u32) -> Check {
+    positive(path, value)?;
+    if value > max {
+        return Err(Invalid::at(path, format!("a count from 1 to {max}"), value.to_string()));
+    }
+    Ok(())
+}
+
 fn probability(path: &str, value: f64) -> Check {
     if !(0.0..=1.0).contains(&value) {
         return Err(Invalid::at(path, "a probability in [0, 1]", value.to_string()));
@@ -117,6 +141,15 @@ fn known(path: &str, name: &str, what: &str, names: &BTreeSet<&str>) -> Check {
 
 /// Every check that needs no model knowledge; the first failure wins.
 pub fn validate(s: &Scenario) -> Check {
+    let name_ok =
+        !s.name.is_empty() && !s.name.starts_with('.') && s.name.chars().all(|c| c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.'));
+    if !name_ok {
+        return Err(Invalid::at(
+            "name",
+            "a name of letters, digits, `-`, `_` and `.` (it names the run directory)",
+            format!("`{}`", s.name),
+        ));
+    }
     for (field, value) in [("costs.step", s.costs.step), ("costs.goal", s.costs.goal), ("costs.outside", s.costs.outside)] {
         finite(field, value)?;
     }
@@ -147,13 +180,13 @@ pub fn validate(s: &Scenario) -> Check {
         let p = format!("learners.{name}");
         prior(&format!("{p}.belief"), &l.belief)?;
         covered(&format!("{p}.belief"), &l.belief, &s.theta.grid.edges)?;
-        positive(&format!("{p}.episodes"), l.episodes)?;
-        positive(&format!("{p}.step_cap"), l.step_cap)?;
+        count(&format!("{p}.episodes"), l.episodes, limits::EPISODES)?;
+        count(&format!("{p}.step_cap"), l.step_cap, limits::STEP_CAP)?;
         probability(&format!("{p}.epsilon.start"), l.epsilon.start)?;
         probability(&format!("{p}.epsilon.end"), l.epsilon.end)?;
         if let LearnMethod::Ce { resolve_every, max_sweeps, tolerance } = &l.method {
-            positive(&format!("{p}.method.resolve_every"), *resolve_every)?;
-            positive(&format!("{p}.method.max_sweeps"), *max_sweeps)?;
+            count(&format!("{p}.method.resolve_every"), *resolve_every, limits::SWEEPS)?;
+            count(&format!("{p}.method.max_sweeps"), *max_sweeps, limits::SWEEPS)?;
             if !(tolerance.is_finite() && *tolerance > 0.0) {
                 return Err(Invalid::at(&format!("{p}.method.tolerance"), "a positive tolerance", tolerance.to_string()));
             }
@@ -178,15 +211,15 @@ pub fn validate(s: &Scenario) -> Check {
             known(&format!("policy_sets.{name}.{i}"), member, "policy", &policies)?;
         }
     }
-    positive("jtables.episodes_per_cell", s.jtables.episodes_per_cell)?;
+    count("jtables.episodes_per_cell", s.jtables.episodes_per_cell, limits::EPISODES)?;
     finite("jtables.truncated_cost", s.jtables.truncated_cost)?;
-    positive("jtables.step_cap", s.jtables.step_cap)?;
+    count("jtables.step_cap", s.jtables.step_cap, limits::STEP_CAP)?;
     let sets: BTreeSet<&str> = s.policy_sets.keys().map(String::as_str).collect();
     for (name, t) in &s.trees {
         let p = format!("trees.{name}");
         known(&format!("{p}.policy_set"), &t.policy_set, "policy set", &sets)?;
-        positive(&format!("{p}.depth"), t.depth)?;
-        positive(&format!("{p}.simulations"), t.simulations)?;
+        count(&format!("{p}.depth"), t.depth, limits::DEPTH)?;
+        count(&format!("{p}.simulations"), t.simulations, limits::EPISODES)?;
         if !(t.uct_c.is_finite() && t.uct_c >= 0.0) {
             return Err(Invalid::at(&format!("{p}.uct_c"), "a non-negative constant", t.uct_c.to_string()));
         }
@@ -195,7 +228,7 @@ pub fn validate(s: &Scenario) -> Check {
         }
         if let LeafSpec::Rollout { policy, step_cap } = &t.leaf {
             known(&format!("{p}.leaf.policy"), policy, "policy", &policies)?;
-            positive(&format!("{p}.leaf.step_cap"), *step_cap)?;
+            count(&format!("{p}.leaf.step_cap"), *step_cap, limits::STEP_CAP)?;
         }
     }
     let trees: BTreeSet<&str> = s.trees.keys().map(String::as_str).collect();
@@ -209,8 +242,8 @@ pub fn validate(s: &Scenario) -> Check {
         }
     }
     let e = &s.evaluation;
-    positive("evaluation.episodes", e.episodes)?;
-    positive("evaluation.step_cap", e.step_cap)?;
+    count("evaluation.episodes", e.episodes, limits::EPISODES)?;
+    count("evaluation.step_cap", e.step_cap, limits::STEP_CAP)?;
     prior("evaluation.theta", &e.theta)?;
     covered("evaluation.theta", &e.theta, &s.theta.grid.edges)?;
     if e.policies.is_empty() {

@@ -5,7 +5,12 @@ use std::process::Command;
 
 /// Writes `tiger.toml` with one edit and runs `tenon check` on it; returns stderr.
 fn check_broken(label: &str, from: &str, to: &str) -> String {
-    let text = std::fs::read_to_string(root().join("scenarios/tiger.toml")).unwrap();
+    check_broken_in("tiger", label, from, to)
+}
+
+/// Writes `scenarios/<scenario>.toml` with one edit and runs `tenon check` on it; returns stderr.
+fn check_broken_in(scenario: &str, label: &str, from: &str, to: &str) -> String {
+    let text = std::fs::read_to_string(root().join(format!("scenarios/{scenario}.toml"))).unwrap();
     assert!(text.contains(from), "{label}: the edit must apply");
     let path = std::env::temp_dir().join(format!("tenon-broken-{label}-{}.toml", std::process::id()));
     std::fs::write(&path, text.replacen(from, to, 1)).unwrap();
@@ -87,4 +92,49 @@ fn unknown_profile_is_a_usage_error() {
 fn a_missing_required_key_is_named() {
     let e = check_broken("missing", "truncated_cost = 0.0\n", "");
     assert_names(&e, 51, "jtables", "expected the required key `truncated_cost`, found no such key");
+}
+
+#[test]
+fn a_huge_tree_depth_is_refused_before_anything_allocates() {
+    // It once asked for 103 GB and aborted.
+    let e = check_broken("deep", "depth = 3", "depth = 4294967295");
+    assert_names(&e, 60, "trees.tree-d3.depth", "a count from 1 to 100");
+}
+
+#[test]
+fn not_a_number_anywhere_is_refused_where_it_stands() {
+    let e = check_broken_in("peg_in_hole", "nan", "gravity_m_per_s2 = 9.81", "gravity_m_per_s2 = nan");
+    assert_names(&e, 22, "model.gravity_m_per_s2", "a finite number");
+    let e = check_broken("inf", "listen_accuracy = 0.85", "listen_accuracy = inf");
+    assert_names(&e, 10, "model.listen_accuracy", "a finite number");
+}
+
+#[test]
+fn a_hang_of_days_or_an_unstable_time_step_is_refused() {
+    // `tenon check` builds s0 by hanging the peg: 1e9 s of physics ran for days.
+    let e = check_broken_in("peg_in_hole", "hang", "hang_s = 0.3", "hang_s = 1e9");
+    assert_names(&e, 45, "model.hang_s", "at most 10 s");
+    let e = check_broken_in("peg_in_hole", "dt", "dt_s = 0.001", "dt_s = 0.01");
+    assert_names(&e, 29, "model.dt_s", "at most 0.0015 s");
+}
+
+#[test]
+fn rest_steps_zero_is_named_as_rest_steps() {
+    let text = std::fs::read_to_string(root().join("scenarios/peg_in_hole.toml")).unwrap();
+    let line = text.lines().find(|l| l.starts_with("rest_steps")).expect("the peg scenario sets rest_steps").to_string();
+    let e = check_broken_in("peg_in_hole", "rest", &line, "rest_steps = 0");
+    assert!(e.contains("field `model.rest_steps`") && e.contains("a positive count"), "{e}");
+}
+
+#[test]
+fn a_chain_too_long_for_its_q_tables_is_refused() {
+    // 1e9 cells overflowed the u32 state count once the check had passed.
+    let e = check_broken_in("chain", "long", "length = 4", "length = 1000000000");
+    assert_names(&e, 12, "model.length", "a number of cells from 1 to");
+}
+
+#[test]
+fn a_scenario_name_cannot_leave_the_runs_directory() {
+    let e = check_broken("escape", "name = \"tiger\"", "name = \"../../tmp/x\"");
+    assert_names(&e, 5, "name", "a name of letters, digits");
 }
