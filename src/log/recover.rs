@@ -25,6 +25,9 @@ fn write_err(out: &Path, e: impl std::fmt::Display) -> Error {
 /// when complete). Damage other than truncation is an error, as for reading.
 pub fn recover(input: &Path, output: &Path) -> Result<Recovered> {
     let bytes = std::fs::read(input).map_err(|e| Error::io(input, e))?;
+    // What every other command would refuse (a foreign or newer file, damage) is refused here
+    // too; only a file that stops early is what `recover` is for.
+    super::read_run_bytes(&bytes, input)?;
     let scanned = scan(&bytes).map_err(|e| Error::RunFile {
         file: input.display().to_string(),
         offset: e.offset,

@@ -92,7 +92,7 @@ pub fn figure1_svg(panels: &[Panel], columns: usize) -> String {
             "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\" font-size=\"12\">{}</text>",
             x0 + w / 2.0,
             o[1] + 24.0,
-            panel.title
+            super::svg::escape(&panel.title)
         );
     }
     s + "</svg>\n"

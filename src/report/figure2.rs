@@ -115,7 +115,7 @@ pub fn figure2_svg(series: &[Series<'_>], step_cap: u32) -> String {
             hex(series.colour),
             x + 28.0,
             y + 4.0,
-            series.label
+            super::svg::escape(&series.label)
         );
     }
     s + "</svg>\n"
@@ -145,4 +145,18 @@ pub fn figure2_png(series: &[Series<'_>], step_cap: u32) -> Vec<u8> {
         canvas.line([x, y], [x + 22.0, y], 3.0, series.colour);
     }
     canvas.to_png()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn row_names_with_markup_do_not_break_the_svg() {
+        let tally = Tally::new(&[], &[-2.0, 0.0, 2.0]);
+        let series = [Series { label: "a<b>&c".into(), colour: PALETTE[0], tally: &tally }];
+        let svg = figure2_svg(&series, 50);
+        assert!(svg.contains(">a&lt;b&gt;&amp;c</text>"), "{svg}");
+        assert!(!svg.contains("a<b>"), "raw markup in the file");
+    }
 }

@@ -9,6 +9,7 @@ mod golden;
 mod raster;
 mod run_dir;
 mod shape;
+mod svg;
 mod table1;
 mod tree_view;
 

@@ -180,5 +180,12 @@ fn the_cli_names_file_offset_and_expectation_and_exits_2() {
     let (code, err) = tenon(&["tree", newer.to_str().unwrap()]);
     assert_eq!(code, 2);
     assert!(err.contains("format_version 99: written by a newer tenon"), "{err}");
+    // `tenon recover` refuses what every other command refuses: a foreign or a newer file.
+    for (file, says) in [(&other, "not a tenon run"), (&newer, "written by a newer tenon")] {
+        let saved = dir.join("recovered.mcap");
+        let (code, err) = tenon(&["recover", file.to_str().unwrap(), "-o", saved.to_str().unwrap()]);
+        assert_eq!(code, 2, "{err}");
+        assert!(err.contains(says) && !saved.exists(), "{err}");
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }
