@@ -81,7 +81,7 @@ fn run_mcap(path: &std::path::Path) -> std::path::PathBuf {
 /// The text of the named scenario file, or of the embedded default.
 fn scenario_text(path: Option<&std::path::Path>) -> crate::Result<String> {
     match path {
-        Some(p) => std::fs::read_to_string(p).map_err(|e| crate::Error::io(p, e)),
+        Some(p) => crate::scenario::read_text(p),
         None => Ok(DEFAULT_SCENARIO.to_string()),
     }
 }

@@ -13,8 +13,27 @@ pub const PROFILES_KEY: &str = "profiles";
 
 /// Reads, resolves and validates the scenario at `path` under `profile`.
 pub fn load_file(path: &Path, profile: Option<&str>, check: &ModelCheck) -> Result<Scenario> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-    load_str(&text, &path.display().to_string(), profile, check)
+    load_str(&read_text(path)?, &path.display().to_string(), profile, check)
+}
+
+/// The text of a scenario file; bytes that are not UTF-8 are an error at their line, column and
+/// byte offset.
+pub fn read_text(path: &Path) -> Result<String> {
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    String::from_utf8(bytes).map_err(|e| {
+        let at = e.utf8_error().valid_up_to();
+        let valid = &e.as_bytes()[..at];
+        let line = valid.iter().filter(|b| **b == b'\n').count() as u32 + 1;
+        let column = (at - valid.iter().rposition(|b| *b == b'\n').map_or(0, |i| i + 1)) as u32 + 1;
+        Error::Scenario {
+            file: path.display().to_string(),
+            line,
+            column,
+            field: "(document)".into(),
+            expected: "UTF-8 text (TOML)".into(),
+            found: format!("byte 0x{:02x} at offset {at}, which is not UTF-8", e.as_bytes()[at]),
+        }
+    })
 }
 
 /// Checks that need the model (action names, state counts, mirror support), supplied by the

@@ -6,7 +6,7 @@ mod peg;
 mod types;
 mod validate;
 
-pub use load::{ModelCheck, PROFILES_KEY, declared_profiles, load_file, load_str};
+pub use load::{ModelCheck, PROFILES_KEY, declared_profiles, load_file, load_str, read_text};
 pub use locate::line_column;
 pub use peg::PegParams;
 pub use types::*;

@@ -138,3 +138,19 @@ fn a_scenario_name_cannot_leave_the_runs_directory() {
     let e = check_broken("escape", "name = \"tiger\"", "name = \"../../tmp/x\"");
     assert_names(&e, 5, "name", "a name of letters, digits");
 }
+
+#[test]
+fn bytes_that_are_not_utf8_are_located() {
+    let mut bytes = std::fs::read(root().join("scenarios/tiger.toml")).unwrap();
+    let at = bytes.windows(14).position(|w| w == b"name = \"tiger\"").unwrap() + 8;
+    bytes[at + 1] = 0xff;
+    let path = std::env::temp_dir().join(format!("tenon-broken-utf8-{}.toml", std::process::id()));
+    std::fs::write(&path, &bytes).unwrap();
+    for command in ["check", "run"] {
+        let out = Command::new(tenon_bin()).args([command, "--profile", "ci"]).arg(&path).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{command}: {err}");
+        assert_names(&err, 5, "(document)", &format!("byte 0xff at offset {}", at + 1));
+    }
+    let _ = std::fs::remove_file(&path);
+}
