@@ -205,10 +205,35 @@ pub fn check(scenario: &Scenario) -> Result<(), Invalid> {
         }
         ModelSpec::PegInHole(p) => check_peg(p, scenario)?,
     }
+    discrete_theta(scenario)?;
     if scenario.state_grid.is_some() && !matches!(scenario.model, ModelSpec::PegInHole(_)) {
         return Err(Invalid::at("state_grid", "no state grid (this model's states are already discrete)", "a [state_grid] table"));
     }
     check_policies(scenario, &*describe(scenario))
+}
+
+/// The exact domains read θ as a label (tiger: 0 = left, 1 = right; chain: the safe lane 0, 1
+/// or 2): every distribution over θ must put its points exactly on one, never map a 0.3 or a 7
+/// to the nearest.
+fn discrete_theta(scenario: &Scenario) -> Result<(), Invalid> {
+    let (labels, meaning): (&[f64], &str) = match scenario.model {
+        ModelSpec::Tiger { .. } => (&[0.0, 1.0], "points at 0 (tiger left) or 1 (tiger right)"),
+        ModelSpec::Chain { .. } => (&[0.0, 1.0, 2.0], "points at 0, 1 or 2 (the safe lane)"),
+        ModelSpec::PegInHole(_) => return Ok(()),
+    };
+    let mut priors = vec![("theta.prior".to_string(), &scenario.theta.prior), ("evaluation.theta".to_string(), &scenario.evaluation.theta)];
+    priors.extend(scenario.learners.iter().map(|(name, l)| (format!("learners.{name}.belief"), &l.belief)));
+    for (path, prior) in priors {
+        match prior {
+            crate::scenario::Prior::Points { points, .. } => {
+                if let Some((i, p)) = points.iter().enumerate().find(|(_, p)| !labels.contains(p)) {
+                    return Err(Invalid::at(&format!("{path}.points.{i}"), meaning, p.to_string()));
+                }
+            }
+            crate::scenario::Prior::Uniform { .. } => return Err(Invalid::at(&path, meaning, "a uniform distribution")),
+        }
+    }
+    Ok(())
 }
 
 /// The peg model's own checks: positive sizes, masses, stiffnesses and times; a six-axis grid.

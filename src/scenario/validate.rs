@@ -151,7 +151,10 @@ pub fn validate(s: &Scenario) -> Check {
         ));
     }
     for (field, value) in [("costs.step", s.costs.step), ("costs.goal", s.costs.goal), ("costs.outside", s.costs.outside)] {
-        finite(field, value)?;
+        // Sums of a step cap's worth of costs must stay far from overflow and keep precision.
+        if !(value.is_finite() && value.abs() <= 1e12) {
+            return Err(Invalid::at(field, "a cost of at most 1e12 in size", value.to_string()));
+        }
     }
     prior("theta.prior", &s.theta.prior)?;
     increasing("theta.grid.edges", &s.theta.grid.edges, 2)?;
@@ -260,12 +263,30 @@ pub fn validate(s: &Scenario) -> Check {
         for (i, row) in f.policies.iter().enumerate() {
             known(&format!("evaluation.figure1.policies.{i}"), row, "policy, tree or replanner", &rows)?;
         }
+        let (lo, hi) = (s.theta.grid.edges[0], s.theta.grid.edges[s.theta.grid.edges.len() - 1]);
         for (i, t) in f.theta.iter().enumerate() {
-            finite(&format!("evaluation.figure1.theta.{i}"), *t)?;
+            if !(lo..=hi).contains(t) {
+                return Err(Invalid::at(
+                    &format!("evaluation.figure1.theta.{i}"),
+                    format!("a θ inside the θ grid [{lo}, {hi}]"),
+                    t.to_string(),
+                ));
+            }
         }
     }
     for (row, reference) in &e.reference {
         known(&format!("evaluation.reference.{row}"), row, "evaluated row", &evaluated)?;
+        let p = format!("evaluation.reference.{row}");
+        for (field, pct) in
+            [("success_pct", reference.success_pct), ("outside_pct", reference.outside_pct), ("over_pct", reference.over_pct)]
+        {
+            if !(0.0..=100.0).contains(&pct) {
+                return Err(Invalid::at(&format!("{p}.{field}"), "a percentage in [0, 100]", pct.to_string()));
+            }
+        }
+        if reference.mean_steps < 0.0 {
+            return Err(Invalid::at(&format!("{p}.mean_steps"), "a non-negative number of steps", reference.mean_steps.to_string()));
+        }
         if let Some(c) = &reference.colour
             && !(c.len() == 7 && c.starts_with('#') && c[1..].chars().all(|h| h.is_ascii_hexdigit()))
         {

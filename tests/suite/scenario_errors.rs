@@ -154,3 +154,27 @@ fn bytes_that_are_not_utf8_are_located() {
     }
     let _ = std::fs::remove_file(&path);
 }
+
+#[test]
+fn an_exact_domain_takes_theta_as_a_label_not_a_number_to_round() {
+    let e = check_broken("tiger03", "points = [0.0, 1.0]", "points = [0.3, 1.0]");
+    assert_names(&e, 19, "theta.prior.points.0", "points at 0 (tiger left) or 1 (tiger right)");
+    let e = check_broken_in("chain", "lane", "points = [0.0, 1.0, 2.0]", "points = [0.0, 1.0, 1.5]");
+    assert_names(&e, 23, "theta.prior.points.2", "points at 0, 1 or 2");
+}
+
+#[test]
+fn costs_far_beyond_any_run_are_refused() {
+    let text = std::fs::read_to_string(root().join("scenarios/tiger.toml")).unwrap();
+    let line = text.lines().find(|l| l.starts_with("outside")).expect("tiger sets costs.outside").to_string();
+    let e = check_broken("cost", &line, "outside = 1.7e308");
+    assert!(e.contains("field `costs.outside`") && e.contains("a cost of at most 1e12 in size"), "{e}");
+}
+
+#[test]
+fn figure_thetas_and_published_rows_must_make_sense() {
+    let e = check_broken_in("peg_in_hole", "fig", "theta = [-0.0015, 0.0, 0.0015]", "theta = [-0.0015, 0.0, 0.5]");
+    assert_names(&e, 226, "evaluation.figure1.theta.2", "a θ inside the θ grid");
+    let e = check_broken_in("peg_in_hole", "pct", "outside_pct = 8.9", "outside_pct = -8.9");
+    assert_names(&e, 232, "evaluation.reference.nominal.outside_pct", "a percentage in [0, 100]");
+}
