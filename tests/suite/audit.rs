@@ -210,3 +210,28 @@ fn reuse_runs_only_trees_and_evaluation_with_the_digests_of_a_full_run() {
     assert!(!e.exists());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn node_records_that_do_not_fit_are_located_errors_not_panics() {
+    let dir = temp("nodes");
+    run(&root().join("scenarios/tiger.toml"), &dir, "summary");
+    let file = dir.join("run.mcap");
+    let log = tenon::log::read_run(&file).unwrap();
+    let topic = tenon::record::Topic::node("tree-d3");
+    let target = log.sequence.iter().enumerate().filter(|(_, m)| m.topic == topic).nth(5).unwrap().0;
+    for (label, edit) in [("parent", r#""parent":4000000000"#), ("id", r#""id":3"#)] {
+        let bad = dir.join(format!("{label}.mcap"));
+        tamper(&file, &bad, target, |text| {
+            let mut v: serde_json::Value = serde_json::from_str(text).unwrap();
+            let (key, value) = edit.split_once(':').unwrap();
+            v[key.trim_matches('"')] = serde_json::from_str(value).unwrap();
+            v.to_string()
+        });
+        let (code, _, err) = tenon(&["tree", bad.to_str().unwrap(), "--tree", "tree-d3"]);
+        assert_eq!(code, 2, "{label}: {err}");
+        assert!(err.contains("/tree/tree-d3/node: node record 5:"), "{label}: {err}");
+        let (code, _, err) = tenon(&["diff", file.to_str().unwrap(), bad.to_str().unwrap()]);
+        assert!(code == 0 || code == 2 || code == 3, "{label}: diff must not panic: {err}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -185,3 +185,19 @@ fn a_run_directory_has_one_writer_and_is_replaced_only_with_force() {
     assert_eq!(std::fs::read(dir.join("digests.json")).unwrap(), digests, "same scenario, same digests");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn thread_counts_outside_1_to_256_are_usage_errors() {
+    let run = tiger_run().join("run.mcap");
+    let tiger = root().join("scenarios/tiger.toml");
+    for threads in ["0", "10000"] {
+        let (code, _, err) = tenon(&["replay", run.to_str().unwrap(), "--threads", threads]);
+        assert_eq!(code, 2, "replay --threads {threads}: {err}");
+        assert!(err.contains("--threads: expected a number from 1 to 256"), "{err}");
+        let out = std::env::temp_dir().join(format!("tenon-cli-threads-{threads}-{}", std::process::id()));
+        let (code, _, err) =
+            tenon(&["run", tiger.to_str().unwrap(), "--profile", "ci", "--threads", threads, "--out", out.to_str().unwrap()]);
+        assert_eq!(code, 2, "run --threads {threads}: {err}");
+        let _ = std::fs::remove_dir_all(&out);
+    }
+}
