@@ -83,22 +83,26 @@ impl Controller for Deployed<'_> {
 
     fn observe(&mut self, action: u32, outcome: u32) {
         self.t += 1;
-        let (action, outcome) = (Action(action), Obs(outcome));
-        let Some(node) = self.node else { return };
-        match self.tree.child(node, action, outcome) {
-            Some(child) if !self.tree.is_terminal(child) => self.node = Some(child),
-            Some(_) => self.node = None,
-            None => {
-                let here = posterior(self.tree, self.prior, node);
-                self.belief = Some(extend(self.tree, &here, node, action, outcome));
-                self.node = None;
-            }
+        if let Some((node, action, outcome)) = step_along(self.tree, &mut self.node, action, outcome) {
+            let here = posterior(self.tree, self.prior, node);
+            self.belief = Some(extend(self.tree, &here, node, action, outcome));
         }
     }
 
     fn handover(&self) -> Option<Handover> {
         self.switch.clone().map(|(policy, step)| Handover::Switched { policy, step })
     }
+}
+
+/// Moves `at` along an observed step: to the child if it is a running node, else off the tree
+/// (`None`). Returns the step when the tree never saw its outcome from the node it left, whose
+/// edge counts still give the step's likelihood.
+fn step_along(tree: &Tree, at: &mut Option<NodeId>, action: u32, outcome: u32) -> Option<(NodeId, Action, Obs)> {
+    let node = (*at)?;
+    let (action, outcome) = (Action(action), Obs(outcome));
+    let child = tree.child(node, action, outcome);
+    *at = child.filter(|c| !tree.is_terminal(*c));
+    child.is_none().then_some((node, action, outcome))
 }
 
 /// Robust replanning over M with a tree's posterior.
@@ -140,15 +144,8 @@ impl Controller for Replanner<'_> {
     }
 
     fn observe(&mut self, action: u32, outcome: u32) {
-        let (action, outcome) = (Action(action), Obs(outcome));
-        let Some(node) = self.node else { return };
-        match self.tree.child(node, action, outcome) {
-            Some(child) if !self.tree.is_terminal(child) => self.node = Some(child),
-            Some(_) => self.node = None,
-            None => {
-                self.belief = extend(self.tree, &self.belief, node, action, outcome);
-                self.node = None;
-            }
+        if let Some((node, action, outcome)) = step_along(self.tree, &mut self.node, action, outcome) {
+            self.belief = extend(self.tree, &self.belief, node, action, outcome);
         }
     }
 

@@ -90,13 +90,7 @@ mod tests {
     use std::collections::BTreeMap;
 
     const PRIOR: [f64; 2] = [0.5, 0.5];
-
-    const fn u(i: u32) -> Action {
-        Action(i)
-    }
-    const fn o(i: u32) -> Obs {
-        Obs(i)
-    }
+    use crate::plan::tree::ids::{o, u};
 
     /// |got − want| ≤ 1e-15 per cell, for answers that are not dyadic.
     fn close(got: &[f64], want: &[f64]) {

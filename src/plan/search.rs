@@ -162,17 +162,11 @@ mod tests {
     use super::*;
     use crate::learn::PolicySource;
     use crate::model::Transition;
+    use crate::plan::tree::ids::{o, u};
     use crate::record::{Buffer, Level};
     use crate::scenario::LeafSpec;
     use std::collections::BTreeMap;
     use std::sync::atomic::{AtomicU64, Ordering};
-
-    const fn u(i: u32) -> Action {
-        Action(i)
-    }
-    const fn o(i: u32) -> Obs {
-        Obs(i)
-    }
 
     /// A tree whose root has `n` and `q` on its edges (one θ cell, one running state).
     fn root_with(n: &[u32], q: &[f64]) -> Tree {

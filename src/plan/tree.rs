@@ -323,19 +323,26 @@ impl Tree {
     }
 }
 
+/// Short constructors for the plan tests' hand-built trees.
+#[cfg(test)]
+pub(crate) mod ids {
+    use super::{Action, NodeId, Obs};
+
+    pub const fn n(i: u32) -> NodeId {
+        NodeId(i)
+    }
+    pub const fn u(i: u32) -> Action {
+        Action(i)
+    }
+    pub const fn o(i: u32) -> Obs {
+        Obs(i)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    const fn n(i: u32) -> NodeId {
-        NodeId(i)
-    }
-    const fn u(i: u32) -> Action {
-        Action(i)
-    }
-    const fn o(i: u32) -> Obs {
-        Obs(i)
-    }
+    use crate::plan::tree::ids::{n, o, u};
 
     /// 3 actions, 2 θ cells, 2 running states (outcomes 2 = GOAL, 3 = OUTSIDE), D = 4.
     fn tree() -> Tree {
