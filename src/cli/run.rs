@@ -56,9 +56,19 @@ pub fn run(args: RunArgs) -> Result<()> {
         None => None,
     };
     let dir = args.out.unwrap_or_else(|| PathBuf::from(format!("runs/{}-{}-{}", scenario.name, profile_name, scenario.seed)));
+    // Everything that can refuse the run is checked before the claim, which may clear `dir`.
+    let (pool, threads) = super::thread_pool(args.threads)?;
+    if let Some(source) = &args.reuse
+        && same_dir(&super::run_mcap(source), &dir)
+    {
+        return Err(crate::Error::Usage(format!(
+            "--reuse {}: the run to reuse is in --out {}, which the new run would replace; choose another --out",
+            source.display(),
+            dir.display()
+        )));
+    }
     // Held until the run directory is complete: no second writer, no mix of two runs' files.
     let _claim = RunDir::claim(&dir, args.force)?;
-    let (pool, threads) = super::thread_pool(args.threads)?;
     let mcap_path = dir.join("run.mcap");
     let mut mcap = match level {
         Some(level) => {
@@ -113,4 +123,14 @@ pub fn run(args: RunArgs) -> Result<()> {
     println!("{}", timings_md(&out.timings, threads));
     println!("run digest {}", out.digests["run"]);
     Ok(())
+}
+
+/// Whether the run file `file` sits in directory `dir` (both resolved; a `dir` that does not exist
+/// yet holds nothing).
+fn same_dir(file: &std::path::Path, dir: &std::path::Path) -> bool {
+    let parent = file.parent().map(|p| if p.as_os_str().is_empty() { std::path::Path::new(".") } else { p });
+    match (parent.and_then(|p| p.canonicalize().ok()), dir.canonicalize().ok()) {
+        (Some(a), Some(b)) => a == b,
+        _ => false,
+    }
 }

@@ -148,7 +148,31 @@ pub fn read_run_bytes(bytes: &[u8], path: &Path) -> Result<RunLog> {
             _ => {}
         }
     }
+    if version == 1 {
+        rename_replanner_changes(&mut log);
+    }
     Ok(log)
+}
+
+/// Log format 1 wrote a replanner's number of policy changes as `switch_step`; format 2 calls it
+/// `policy_changes` (a deployed tree's `switch_step` is a step, as before).
+fn rename_replanner_changes(log: &mut RunLog) {
+    let replanners: Vec<String> = log
+        .metadata
+        .get("scenario_toml")
+        .and_then(|text| toml::from_str::<toml::Table>(text).ok())
+        .and_then(|t| t.get("replanners").and_then(toml::Value::as_table).map(|r| r.keys().cloned().collect()))
+        .unwrap_or_default();
+    for m in &mut log.sequence {
+        if m.topic.kind == Kind::Episode
+            && m.topic.stage == Some(crate::record::Stage::Eval)
+            && replanners.contains(&m.topic.name)
+            && let Some(record) = m.value.as_object_mut()
+            && let Some(changes) = record.remove("switch_step")
+        {
+            record.insert("policy_changes".into(), changes);
+        }
+    }
 }
 
 /// The error for an MCAP file without tenon's `tenon.run` metadata.

@@ -35,9 +35,11 @@ fn previous_run(dir: &Path) -> Option<String> {
     if dir.join("run.mcap").exists() || dir.join("digests.json").exists() {
         return Some("a finished run".into());
     }
-    let part = dir.join("run.mcap.part");
-    let size = std::fs::metadata(&part).ok()?.len();
-    Some(format!("a killed run's run.mcap.part ({size} bytes; `tenon recover` saves its records)"))
+    if let Ok(meta) = std::fs::metadata(dir.join("run.mcap.part")) {
+        return Some(format!("a killed run's run.mcap.part ({} bytes; `tenon recover` saves its records)", meta.len()));
+    }
+    let found: Vec<&str> = RUN_FILES.iter().copied().filter(|name| dir.join(name).exists()).collect();
+    (!found.is_empty()).then(|| format!("files a run writes ({})", found.join(", ")))
 }
 
 impl RunDir {
@@ -119,6 +121,10 @@ mod tests {
         std::fs::write(dir.join("run.mcap.part"), "cut").unwrap();
         let refused = RunDir::claim(&dir, false).unwrap_err().to_string();
         assert!(refused.contains("a killed run's run.mcap.part (3 bytes"), "{refused}");
+        std::fs::remove_file(dir.join("run.mcap.part")).unwrap();
+        std::fs::write(dir.join("table1.md"), "someone's table").unwrap();
+        let refused = RunDir::claim(&dir, false).unwrap_err().to_string();
+        assert!(refused.contains("files a run writes (table1.md)"), "{refused}");
         let _ = std::fs::remove_dir_all(&dir);
     }
 }

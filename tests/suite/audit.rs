@@ -235,3 +235,81 @@ fn node_records_that_do_not_fit_are_located_errors_not_panics() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A copy of `input` as log format 1 wrote it: `format_version` 1, the tree stage's topics under
+/// `/plan/`, and a replanner's policy changes in `switch_step`.
+fn as_format_1(input: &Path, output: &Path, replanners: &[&str]) {
+    let bytes = std::fs::read(input).unwrap();
+    let scanned = scan(&bytes).unwrap();
+    let file = std::io::BufWriter::new(std::fs::File::create(output).unwrap());
+    let mut w = mcap::WriteOptions::new().library(scanned.library.clone()).compression(None).create(file).unwrap();
+    let (mut schemas, mut channels, mut topics) = (BTreeMap::new(), BTreeMap::new(), BTreeMap::new());
+    for item in &scanned.items {
+        match item {
+            Item::Schema { id, name, encoding, data, .. } => {
+                schemas.insert(*id, w.add_schema(name, encoding, data).unwrap());
+            }
+            Item::Channel { id, schema_id, topic, message_encoding, .. } => {
+                let old = topic.strip_prefix("/tree/").map_or(topic.clone(), |rest| format!("/plan/{rest}"));
+                channels.insert(*id, w.add_channel(schemas[schema_id], &old, message_encoding, &BTreeMap::new()).unwrap());
+                topics.insert(*id, topic.clone());
+            }
+            Item::Message { channel_id, sequence, log_time, data, .. } => {
+                let header = mcap::records::MessageHeader {
+                    channel_id: channels[channel_id],
+                    sequence: *sequence,
+                    log_time: *log_time,
+                    publish_time: *log_time,
+                };
+                let topic = &topics[channel_id];
+                let mut text = std::str::from_utf8(data).unwrap().to_string();
+                if replanners.iter().any(|r| *topic == format!("/eval/{r}/episode")) {
+                    text = text.replace("\"policy_changes\"", "\"switch_step\"");
+                }
+                w.write_to_known_channel(&header, text.as_bytes()).unwrap();
+            }
+            Item::Metadata { name, fields, .. } => {
+                let mut fields = fields.clone();
+                fields.insert("format_version".into(), "1".into());
+                fields.remove("digest_version");
+                w.write_metadata(&mcap::records::Metadata { name: name.clone(), metadata: fields }).unwrap();
+            }
+        }
+    }
+    w.finish().unwrap();
+}
+
+#[test]
+fn a_format_1_log_still_reads_and_replays_bit_exact() {
+    let dir = temp("format1");
+    run(&root().join("scenarios/tiger.toml"), &dir, "episodes");
+    let old = dir.join("old.mcap");
+    as_format_1(&dir.join("run.mcap"), &old, &["replan-M"]);
+    let raw = std::fs::read(&old).unwrap();
+    assert!(raw.windows(6).any(|w| w == b"/plan/") && raw.windows(13).any(|w| w == b"\"switch_step\""), "the copy is format 1");
+    let (code, out, err) = tenon(&["replay", old.to_str().unwrap()]);
+    assert_eq!(code, 0, "{out}{err}");
+    assert!(out.contains("bit-exact"), "{out}");
+    let (code, out, err) = tenon(&["tree", old.to_str().unwrap(), "--tree", "tree-d3"]);
+    assert!(code == 0 && out.starts_with("tree tree-d3"), "{out}{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_refused_run_leaves_the_earlier_run_alone() {
+    let dir = temp("keep");
+    let tiger = root().join("scenarios/tiger.toml");
+    run(&tiger, &dir, "summary");
+    let digests = std::fs::read(dir.join("digests.json")).unwrap();
+    let out = dir.to_str().unwrap();
+    // A bad thread count is refused before --force clears anything...
+    let (code, _, err) = tenon(&["run", tiger.to_str().unwrap(), "--profile", "ci", "--out", out, "--force", "--threads", "0"]);
+    assert_eq!(code, 2, "{err}");
+    // ...and a run may not replace the run it reuses.
+    let (code, _, err) = tenon(&["run", tiger.to_str().unwrap(), "--profile", "ci", "--out", out, "--force", "--reuse", out]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("which the new run would replace"), "{err}");
+    assert_eq!(std::fs::read(dir.join("digests.json")).unwrap(), digests);
+    assert!(dir.join("run.mcap").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}
