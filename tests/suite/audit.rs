@@ -22,20 +22,30 @@ fn run(scenario: &Path, out: &Path, log: &str) {
     assert_eq!(code, 0, "{err}");
 }
 
-/// A copy of `input` with the message at file position `target` replaced by `data`.
-fn tamper(input: &Path, output: &Path, target: usize, edit: impl Fn(&str) -> String) {
+/// How [`rewrite`] changes a run file on the way: channel topics, message texts (by file
+/// position and original topic) and the `tenon.run` metadata.
+struct Edits<'a> {
+    topic: &'a dyn Fn(&str) -> String,
+    message: &'a dyn Fn(usize, &str, &str) -> String,
+    metadata: &'a dyn Fn(&mut BTreeMap<String, String>),
+}
+
+/// A copy of `input`, record for record, with `edits` applied.
+fn rewrite(input: &Path, output: &Path, edits: &Edits<'_>) {
     let bytes = std::fs::read(input).unwrap();
     let scanned = scan(&bytes).unwrap();
     let file = std::io::BufWriter::new(std::fs::File::create(output).unwrap());
     let mut w = mcap::WriteOptions::new().library(scanned.library.clone()).compression(None).create(file).unwrap();
-    let (mut schemas, mut channels, mut k) = (BTreeMap::new(), BTreeMap::new(), 0);
+    let (mut schemas, mut channels, mut topics, mut k) = (BTreeMap::new(), BTreeMap::new(), BTreeMap::new(), 0);
     for item in &scanned.items {
         match item {
             Item::Schema { id, name, encoding, data, .. } => {
                 schemas.insert(*id, w.add_schema(name, encoding, data).unwrap());
             }
             Item::Channel { id, schema_id, topic, message_encoding, .. } => {
-                channels.insert(*id, w.add_channel(schemas[schema_id], topic, message_encoding, &BTreeMap::new()).unwrap());
+                let new = (edits.topic)(topic);
+                channels.insert(*id, w.add_channel(schemas[schema_id], &new, message_encoding, &BTreeMap::new()).unwrap());
+                topics.insert(*id, topic.clone());
             }
             Item::Message { channel_id, sequence, log_time, data, .. } => {
                 let header = mcap::records::MessageHeader {
@@ -44,17 +54,24 @@ fn tamper(input: &Path, output: &Path, target: usize, edit: impl Fn(&str) -> Str
                     log_time: *log_time,
                     publish_time: *log_time,
                 };
-                let text = std::str::from_utf8(data).unwrap();
-                let data = if k == target { edit(text) } else { text.to_string() };
-                w.write_to_known_channel(&header, data.as_bytes()).unwrap();
+                let text = (edits.message)(k, &topics[channel_id], std::str::from_utf8(data).unwrap());
+                w.write_to_known_channel(&header, text.as_bytes()).unwrap();
                 k += 1;
             }
             Item::Metadata { name, fields, .. } => {
-                w.write_metadata(&mcap::records::Metadata { name: name.clone(), metadata: fields.clone() }).unwrap();
+                let mut fields = fields.clone();
+                (edits.metadata)(&mut fields);
+                w.write_metadata(&mcap::records::Metadata { name: name.clone(), metadata: fields }).unwrap();
             }
         }
     }
     w.finish().unwrap();
+}
+
+/// A copy of `input` with the message at file position `target` replaced by `edit` of its text.
+fn tamper(input: &Path, output: &Path, target: usize, edit: impl Fn(&str) -> String) {
+    let message = |k: usize, _: &str, text: &str| if k == target { edit(text) } else { text.to_string() };
+    rewrite(input, output, &Edits { topic: &|t| t.to_string(), message: &message, metadata: &|_| {} });
 }
 
 #[test]
@@ -239,44 +256,19 @@ fn node_records_that_do_not_fit_are_located_errors_not_panics() {
 /// A copy of `input` as log format 1 wrote it: `format_version` 1, the tree stage's topics under
 /// `/plan/`, and a replanner's policy changes in `switch_step`.
 fn as_format_1(input: &Path, output: &Path, replanners: &[&str]) {
-    let bytes = std::fs::read(input).unwrap();
-    let scanned = scan(&bytes).unwrap();
-    let file = std::io::BufWriter::new(std::fs::File::create(output).unwrap());
-    let mut w = mcap::WriteOptions::new().library(scanned.library.clone()).compression(None).create(file).unwrap();
-    let (mut schemas, mut channels, mut topics) = (BTreeMap::new(), BTreeMap::new(), BTreeMap::new());
-    for item in &scanned.items {
-        match item {
-            Item::Schema { id, name, encoding, data, .. } => {
-                schemas.insert(*id, w.add_schema(name, encoding, data).unwrap());
-            }
-            Item::Channel { id, schema_id, topic, message_encoding, .. } => {
-                let old = topic.strip_prefix("/tree/").map_or(topic.clone(), |rest| format!("/plan/{rest}"));
-                channels.insert(*id, w.add_channel(schemas[schema_id], &old, message_encoding, &BTreeMap::new()).unwrap());
-                topics.insert(*id, topic.clone());
-            }
-            Item::Message { channel_id, sequence, log_time, data, .. } => {
-                let header = mcap::records::MessageHeader {
-                    channel_id: channels[channel_id],
-                    sequence: *sequence,
-                    log_time: *log_time,
-                    publish_time: *log_time,
-                };
-                let topic = &topics[channel_id];
-                let mut text = std::str::from_utf8(data).unwrap().to_string();
-                if replanners.iter().any(|r| *topic == format!("/eval/{r}/episode")) {
-                    text = text.replace("\"policy_changes\"", "\"switch_step\"");
-                }
-                w.write_to_known_channel(&header, text.as_bytes()).unwrap();
-            }
-            Item::Metadata { name, fields, .. } => {
-                let mut fields = fields.clone();
-                fields.insert("format_version".into(), "1".into());
-                fields.remove("digest_version");
-                w.write_metadata(&mcap::records::Metadata { name: name.clone(), metadata: fields }).unwrap();
-            }
+    let message = |_: usize, topic: &str, text: &str| {
+        if replanners.iter().any(|r| topic == format!("/eval/{r}/episode")) {
+            text.replace("\"policy_changes\"", "\"switch_step\"")
+        } else {
+            text.to_string()
         }
-    }
-    w.finish().unwrap();
+    };
+    let metadata = |fields: &mut BTreeMap<String, String>| {
+        fields.insert("format_version".into(), "1".into());
+        fields.remove("digest_version");
+    };
+    let topic = |t: &str| t.strip_prefix("/tree/").map_or(t.to_string(), |rest| format!("/plan/{rest}"));
+    rewrite(input, output, &Edits { topic: &topic, message: &message, metadata: &metadata });
 }
 
 #[test]
