@@ -37,11 +37,16 @@ pub struct McapRecorder {
     unflushed: u64,
     /// Test hook: after each flush, the number of messages now on disk, one per line.
     trace: Option<File>,
-    error: Option<String>,
+    error: Option<Error>,
 }
 
-fn log_err(e: impl std::fmt::Display) -> Error {
-    Error::Log(e.to_string())
+/// A writer failure, naming the file: the operating system's own words for an I/O error (a full
+/// disk says "No space left on device"), the mcap crate's for anything else.
+fn write_failure(file: &Path, e: mcap::McapError) -> Error {
+    match e {
+        mcap::McapError::Io(source) => Error::io(file, source),
+        other => Error::Log(format!("{}: {other}", file.display())),
+    }
 }
 
 impl McapRecorder {
@@ -56,7 +61,7 @@ impl McapRecorder {
             .profile("tenon")
             .compression(None)
             .create(BufWriter::new(file))
-            .map_err(log_err)?;
+            .map_err(|e| write_failure(&part, e))?;
         let mut fields = BTreeMap::new();
         fields.insert("scenario_toml".to_string(), meta.scenario_toml.clone());
         fields.insert("scenario_digest".to_string(), meta.scenario_digest.clone());
@@ -72,7 +77,9 @@ impl McapRecorder {
         fields.insert("rustc".to_string(), env!("TENON_RUSTC").to_string());
         fields.insert("git_commit".to_string(), env!("TENON_GIT_COMMIT").to_string());
         fields.insert("crates".to_string(), env!("TENON_CRATES").to_string());
-        writer.write_metadata(&mcap::records::Metadata { name: "tenon.run".into(), metadata: fields }).map_err(log_err)?;
+        writer
+            .write_metadata(&mcap::records::Metadata { name: "tenon.run".into(), metadata: fields })
+            .map_err(|e| write_failure(&part, e))?;
         Ok(McapRecorder {
             writer: Some(writer),
             part,
@@ -128,14 +135,14 @@ impl McapRecorder {
     /// `.part` to the target. Any earlier write error is reported here.
     pub fn finish(mut self) -> Result<PathBuf> {
         if let Some(e) = self.error.take() {
-            return Err(Error::Log(e));
+            return Err(e);
         }
         let mut message_counts = self.counts.clone();
         message_counts.insert(Topic::run_summary().path(), 1);
         let summary = Message::new(Topic::run_summary(), &RunSummaryRecord { message_counts });
-        self.write(&summary.topic, &summary.json).map_err(log_err)?;
+        self.write(&summary.topic, &summary.json).map_err(|e| write_failure(&self.part, e))?;
         let mut writer = self.writer.take().expect("finish once");
-        writer.finish().map_err(log_err)?;
+        writer.finish().map_err(|e| write_failure(&self.part, e))?;
         drop(writer);
         std::fs::rename(&self.part, &self.target).map_err(|e| Error::io(&self.target, e))?;
         Ok(self.target.clone())
@@ -152,7 +159,7 @@ impl Recorder for McapRecorder {
             return;
         }
         if let Err(e) = self.write(&message.topic, &message.json) {
-            self.error = Some(e.to_string());
+            self.error = Some(write_failure(&self.part, e));
         }
     }
 
@@ -161,7 +168,7 @@ impl Recorder for McapRecorder {
             return;
         }
         if let Err(e) = self.writer.as_mut().expect("open until finish").flush() {
-            self.error = Some(e.to_string());
+            self.error = Some(write_failure(&self.part, e));
             return;
         }
         self.unflushed = 0;
@@ -169,5 +176,20 @@ impl Recorder for McapRecorder {
             use std::io::Write;
             let _ = writeln!(trace, "{}", self.clock);
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_full_disk_is_named_with_the_file_and_the_os_reason() {
+        let full = std::io::Error::from_raw_os_error(28); // ENOSPC
+        let e = write_failure(Path::new("runs/x/run.mcap.part"), mcap::McapError::Io(full));
+        let text = e.to_string();
+        assert!(text.starts_with("runs/x/run.mcap.part: No space left on device"), "{text}");
+        assert!(!text.contains("compression"), "tenon writes no compressed streams: {text}");
+        assert_eq!(e.exit_code(), 1);
     }
 }

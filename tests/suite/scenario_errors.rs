@@ -178,3 +178,21 @@ fn figure_thetas_and_published_rows_must_make_sense() {
     let e = check_broken_in("peg_in_hole", "pct", "outside_pct = 8.9", "outside_pct = -8.9");
     assert_names(&e, 232, "evaluation.reference.nominal.outside_pct", "a percentage in [0, 100]");
 }
+
+#[test]
+fn a_peg_grid_whose_state_count_overflows_u32_is_refused() {
+    // Two 65,536-edge axes: 10 · 65,537 · 11 · 3 · 65,537 · 5 states, far past u32.
+    let many = |scale: f64| (0..65_536).map(|i| format!("{:e}", f64::from(i) * scale)).collect::<Vec<_>>().join(", ");
+    let text = std::fs::read_to_string(root().join("scenarios/peg_in_hole.toml"))
+        .unwrap()
+        .replacen("edges = [-0.0085, -0.0065, -0.0045, -0.0025, -0.0005, 0.0015]", &format!("edges = [{}]", many(1e-7)), 1)
+        .replacen("edges = [0.5, 2.5, 4.5, 6.5]", &format!("edges = [{}]", many(1e-4)), 1);
+    let path = std::env::temp_dir().join(format!("tenon-broken-grid-{}.toml", std::process::id()));
+    std::fs::write(&path, text).unwrap();
+    let out = Command::new(tenon_bin()).args(["check", "--profile", "ci"]).arg(&path).output().unwrap();
+    let _ = std::fs::remove_file(&path);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("field `state_grid.axes`") && err.contains("discrete states (the product of bins per axis)"), "{err}");
+    assert!(err.contains("found 7086912308850"), "the count is computed in u64: {err}");
+}
