@@ -22,6 +22,10 @@ pub enum Error {
     /// Results differ from a golden file or a replay.
     #[error("{0}")]
     Divergence(String),
+    /// A replay matched every record the file holds, but the file holds only part of a run (a
+    /// killed run's `.part`, a cut file, or a file `tenon recover` made from one).
+    #[error("{0}")]
+    Incomplete(String),
     /// The file system refused.
     #[error("{path}: {source}")]
     Io {
@@ -40,6 +44,7 @@ impl Error {
         match self {
             Error::Scenario { .. } | Error::RunFile { .. } | Error::Usage(_) => 2,
             Error::Divergence(_) => 3,
+            Error::Incomplete(_) => 4,
             Error::Io { .. } | Error::Log(_) => 1,
         }
     }

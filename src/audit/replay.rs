@@ -36,8 +36,8 @@ pub struct ReplayReport {
     /// Stage digests (`/digest` records) that matched.
     pub digests_matched: Vec<String>,
     pub divergence: Option<Divergence>,
-    /// For a partial file: where it stops; the replay checked everything before that.
-    pub truncated: Option<(u64, String)>,
+    /// For a file that holds only part of a run: why; the replay checked everything it holds.
+    pub incomplete: Option<String>,
 }
 
 /// The name of the stage that writes `message` (a digest's stage is the one it digests; the
@@ -69,7 +69,7 @@ struct Comparer<'a> {
 impl<'a> Comparer<'a> {
     /// Compares against `expected` (a selection of `log`'s messages, in file order).
     fn new(expected: Vec<&'a Logged>, level: Level, log: &RunLog) -> Comparer<'a> {
-        let complete = log.truncated.is_none();
+        let complete = log.incomplete().is_none();
         Comparer { expected, level, next: 0, per_topic: Default::default(), complete, divergence: None, digests_matched: Vec::new() }
     }
 }
@@ -236,6 +236,6 @@ fn finish(mut comparer: Comparer<'_>, log: &RunLog) -> ReplayReport {
         matched,
         digests_matched: comparer.digests_matched,
         divergence: comparer.divergence,
-        truncated: log.truncated.clone(),
+        incomplete: log.incomplete(),
     }
 }

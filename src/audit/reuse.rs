@@ -41,8 +41,8 @@ pub fn logged_jtables(log: &RunLog, scenario: &Scenario) -> Result<BTreeMap<Stri
 /// the logged one anywhere but in its trees, replanners and evaluation, or if the log lacks a
 /// policy or J table the scenario's policy sets need.
 pub fn upstream(log: &RunLog, file: &str, scenario: &Scenario) -> Result<Upstream> {
-    if let Some((offset, reason)) = &log.truncated {
-        return Err(Error::Usage(format!("--reuse {file}: the file is partial (stops at byte {offset}: {reason}); reuse a finished run")));
+    if let Some(why) = log.incomplete() {
+        return Err(Error::Usage(format!("--reuse {file}: the file holds only part of a run ({why}); reuse a finished run")));
     }
     let logged = log.scenario()?;
     let upstream_changes: Vec<String> = scenario_changes(&logged, scenario)

@@ -22,7 +22,8 @@ const EXIT_CODES: &str = "Exit codes:
   0  success
   1  error (file system, log writer)
   2  usage or invalid input (a scenario or run file with a problem; the message names the file, line/offset and field)
-  3  divergence (a replay or golden comparison found a difference)";
+  3  divergence (a replay or golden comparison found a difference)
+  4  verified, but incomplete (a replay matched every record of a partial or recovered file)";
 
 #[derive(Parser)]
 #[command(name = "tenon", version, about = "Bit-reproducible Bayesian RL: robust Q-learning, history MCTS with a Bayesian leaf, evaluation, MCAP logs", after_help = EXIT_CODES)]

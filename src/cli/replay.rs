@@ -66,8 +66,8 @@ pub fn replay(args: ReplayArgs) -> Result<()> {
     let level = log.metadata.get("level").cloned().unwrap_or_default();
     let what = args.stage.map_or(String::new(), |s| format!(" (stage {} from its logged inputs)", s.name()));
     println!("replay of {}{what} ({} level, seed {})", file.display(), level, log.metadata.get("seed").map_or("?", String::as_str));
-    if let Some((offset, reason)) = &report.truncated {
-        println!("the file is partial: it stops at byte {offset} of {} ({reason})", log.bytes);
+    if let Some(why) = &report.incomplete {
+        println!("the file is partial: {why}");
     }
     let Some(d) = &report.divergence else {
         println!(
@@ -75,9 +75,12 @@ pub fn replay(args: ReplayArgs) -> Result<()> {
             report.matched,
             report.logged,
             report.digests_matched.len(),
-            if report.truncated.is_some() { " (everything the partial file holds)" } else { "" }
+            if report.incomplete.is_some() { " (everything the partial file holds)" } else { "" }
         );
-        return Ok(());
+        return match &report.incomplete {
+            Some(why) => Err(Error::Incomplete(format!("verified, but incomplete: {} holds part of a run ({why})", file.display()))),
+            None => Ok(()),
+        };
     };
     println!("DIVERGED at record {} of {} (the first {} match)", d.index, report.logged, report.matched);
     println!("  stage    {}", d.stage);

@@ -46,8 +46,8 @@ pub fn tree(args: TreeArgs) -> Result<()> {
     let file = super::run_mcap(&args.run);
     // A killed run's trees are usable as soon as their stage finished.
     let log = read_run_partial(&file)?;
-    if let Some((offset, reason)) = &log.truncated {
-        eprintln!("note: {} is partial (it stops at byte {offset}: {reason}); showing what it holds", file.display());
+    if let Some(why) = log.incomplete() {
+        eprintln!("note: {} is partial ({why}); showing what it holds", file.display());
     }
     let scenario = log.scenario()?;
     let model = crate::model::describe(&scenario);

@@ -65,6 +65,16 @@ impl RunLog {
         records.into_iter().map(|d| (d.stage, d.blake3)).collect()
     }
 
+    /// Why the file holds only part of a run, if it does: it stops early, or `tenon recover`
+    /// made it from one that did. `None` for a complete run.
+    pub fn incomplete(&self) -> Option<String> {
+        if let Some((offset, reason)) = &self.truncated {
+            return Some(format!("it stops at byte {offset} of {} ({reason})", self.bytes));
+        }
+        let source = self.metadata.get(super::RECOVERED_FROM)?;
+        Some(format!("it was recovered from {source}; the records after the cut are missing"))
+    }
+
     /// The log level the run was written at.
     pub fn level(&self) -> Result<Level> {
         let found = self.metadata.get("level").map_or("none", String::as_str);

@@ -9,7 +9,7 @@ mod schemas;
 
 pub use mcap_read::{Logged, RunLog, read_run, read_run_bytes, read_run_partial};
 pub use mcap_sink::{McapRecorder, REUSED_FROM, RunMetadata};
-pub use recover::{Recovered, recover};
+pub use recover::{RECOVERED_FROM, Recovered, recover};
 pub use scan::{End, Item, MAGIC, Scan, ScanError, scan};
 pub use schemas::schema_for;
 

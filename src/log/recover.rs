@@ -8,6 +8,9 @@ use std::fs::File;
 use std::io::BufWriter;
 use std::path::Path;
 
+/// Metadata key of a file `tenon recover` made from a cut one: where the records came from.
+pub const RECOVERED_FROM: &str = "recovered_from";
+
 /// What [`recover`] kept, and where the input stopped.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Recovered {
@@ -67,8 +70,14 @@ pub fn recover(input: &Path, output: &Path) -> Result<Recovered> {
                 messages += 1;
             }
             Item::Metadata { name, fields, .. } => {
+                let mut fields = fields.clone();
+                if let (true, End::Truncated { offset, reason }) = (name == "tenon.run", &scanned.end) {
+                    // The file is valid but not the whole run: readers say so, and a replay of it
+                    // is "verified, but incomplete", not a divergence.
+                    fields.insert(RECOVERED_FROM.into(), format!("{} (it stopped at byte {offset}: {reason})", input.display()));
+                }
                 writer
-                    .write_metadata(&mcap::records::Metadata { name: name.clone(), metadata: fields.clone() })
+                    .write_metadata(&mcap::records::Metadata { name: name.clone(), metadata: fields })
                     .map_err(|e| write_err(output, e))?;
             }
         }

@@ -144,6 +144,16 @@ fn the_cli_names_file_offset_and_expectation_and_exits_2() {
     let (code, err) = tenon(&["tree", cut.to_str().unwrap()]);
     assert_eq!(code, 0, "{err}");
     assert!(err.contains("cut.mcap is partial (it stops at byte"), "{err}");
+    // A cut run.mcap (not only a `.part`) replays as verified-but-incomplete, exit 4, and so does
+    // the file `tenon recover` makes of it: missing records are not a divergence.
+    let recovered = dir.join("recovered-cut.mcap");
+    let (code, err) = tenon(&["recover", cut.to_str().unwrap(), "-o", recovered.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    for file in [&cut, &recovered] {
+        let (code, err) = tenon(&["replay", file.to_str().unwrap()]);
+        assert_eq!(code, 4, "{}: {err}", file.display());
+        assert!(err.contains("verified, but incomplete"), "{err}");
+    }
 
     let magic = dir.join("magic.mcap");
     let mut b = bytes.clone();

@@ -116,10 +116,19 @@ fn killed_runs_keep_every_flushed_episode() {
             let again = read_run(&recovered).unwrap();
             assert_eq!(again.sequence.len(), readable);
             if scenario != "peg_in_hole" {
-                let out = Command::new(tenon_bin()).args(["replay", part.to_str().unwrap()]).output().unwrap();
-                let text = String::from_utf8_lossy(&out.stdout);
-                assert!(out.status.success(), "{scenario} kill {i}: replay of the partial file: {text}");
-                assert!(log.truncated.is_none() || text.contains("the file is partial: it stops at byte"), "{text}");
+                // The partial file and the file recovered from it mean the same: every record they
+                // hold is verified, and the run is incomplete (exit 4), unless the kill came after
+                // the footer (complete, exit 0). Missing records are never a divergence.
+                let partial = log.truncated.is_some();
+                for (file, says) in
+                    [(&part, "the file is partial: it stops at byte"), (&recovered, "the file is partial: it was recovered from")]
+                {
+                    let out = Command::new(tenon_bin()).args(["replay", file.to_str().unwrap()]).output().unwrap();
+                    let text = String::from_utf8_lossy(&out.stdout);
+                    let want = if partial { 4 } else { 0 };
+                    assert_eq!(out.status.code(), Some(want), "{scenario} kill {i}: replay of {}: {text}", file.display());
+                    assert!(!partial || (text.contains(says) && text.contains("bit-exact")), "{text}");
+                }
                 replayed += 1;
             }
         }
