@@ -12,13 +12,20 @@ fn check_broken(label: &str, from: &str, to: &str) -> String {
 fn check_broken_in(scenario: &str, label: &str, from: &str, to: &str) -> String {
     let text = std::fs::read_to_string(root().join(format!("scenarios/{scenario}.toml"))).unwrap();
     assert!(text.contains(from), "{label}: the edit must apply");
-    let path = std::env::temp_dir().join(format!("tenon-broken-{label}-{}.toml", std::process::id()));
-    std::fs::write(&path, text.replacen(from, to, 1)).unwrap();
-    let out = Command::new(tenon_bin()).args(["check", "--profile", "ci"]).arg(&path).output().unwrap();
+    refused(label, "check", text.replacen(from, to, 1).as_bytes())
+}
+
+/// Writes `bytes` as a scenario file and runs `tenon <command> --profile ci` on it; asserts exit
+/// 2 with nothing on stdout and returns stderr.
+fn refused(label: &str, command: &str, bytes: &[u8]) -> String {
+    let path = std::env::temp_dir().join(format!("tenon-broken-{label}-{command}-{}.toml", std::process::id()));
+    std::fs::write(&path, bytes).unwrap();
+    let out = Command::new(tenon_bin()).args([command, "--profile", "ci"]).arg(&path).output().unwrap();
     let _ = std::fs::remove_file(&path);
-    assert_eq!(out.status.code(), Some(2), "{label}: exit code");
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert_eq!(out.status.code(), Some(2), "{label}: exit code: {err}");
     assert!(out.stdout.is_empty(), "{label}: nothing on stdout");
-    String::from_utf8(out.stderr).unwrap()
+    err
 }
 
 fn assert_names(stderr: &str, line: u32, field: &str, expected: &str) {
@@ -144,15 +151,10 @@ fn bytes_that_are_not_utf8_are_located() {
     let mut bytes = std::fs::read(root().join("scenarios/tiger.toml")).unwrap();
     let at = bytes.windows(14).position(|w| w == b"name = \"tiger\"").unwrap() + 8;
     bytes[at + 1] = 0xff;
-    let path = std::env::temp_dir().join(format!("tenon-broken-utf8-{}.toml", std::process::id()));
-    std::fs::write(&path, &bytes).unwrap();
     for command in ["check", "run"] {
-        let out = Command::new(tenon_bin()).args([command, "--profile", "ci"]).arg(&path).output().unwrap();
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert_eq!(out.status.code(), Some(2), "{command}: {err}");
+        let err = refused("utf8", command, &bytes);
         assert_names(&err, 5, "(document)", &format!("byte 0xff at offset {}", at + 1));
     }
-    let _ = std::fs::remove_file(&path);
 }
 
 #[test]
@@ -187,12 +189,7 @@ fn a_peg_grid_whose_state_count_overflows_u32_is_refused() {
         .unwrap()
         .replacen("edges = [-0.0085, -0.0065, -0.0045, -0.0025, -0.0005, 0.0015]", &format!("edges = [{}]", many(1e-7)), 1)
         .replacen("edges = [0.5, 2.5, 4.5, 6.5]", &format!("edges = [{}]", many(1e-4)), 1);
-    let path = std::env::temp_dir().join(format!("tenon-broken-grid-{}.toml", std::process::id()));
-    std::fs::write(&path, text).unwrap();
-    let out = Command::new(tenon_bin()).args(["check", "--profile", "ci"]).arg(&path).output().unwrap();
-    let _ = std::fs::remove_file(&path);
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{err}");
+    let err = refused("grid", "check", text.as_bytes());
     assert!(err.contains("field `state_grid.axes`") && err.contains("discrete states (the product of bins per axis)"), "{err}");
     assert!(err.contains("found 7086912308850"), "the count is computed in u64: {err}");
 }
