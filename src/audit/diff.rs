@@ -10,7 +10,7 @@ use crate::log::RunLog;
 use crate::model::{Describe, outcome_label};
 use crate::plan::{Action, NodeId, Obs, ROOT, Tree, best_policy, posterior};
 use crate::record::Kind;
-use crate::scenario::Scenario;
+use crate::scenario::{Leaf, Names, Scenario};
 use serde::Serialize;
 use serde_json::Value;
 use std::collections::BTreeMap;
@@ -291,14 +291,15 @@ struct Side {
 
 fn side(model: &dyn Describe, log: &RunLog, scenario: &Scenario, name: &str) -> Result<Side> {
     let tree = log.tree(scenario, model.num_states(), name)?;
-    let spec = &scenario.trees[name];
-    let leaf = match spec.rollout() {
-        None => {
-            let set = scenario.policy_sets[&spec.policy_set].clone();
+    let names = Names::of(scenario);
+    let resolved = names.tree_of(names.tree(name));
+    let leaf = match resolved.leaf {
+        Leaf::Bayes => {
+            let set: Vec<String> = resolved.set.iter().map(|p| names.policy_name(*p).to_string()).collect();
             let tables = set.iter().map(|p| log.jtable(p)).collect::<Result<Vec<_>>>()?;
             Some((tables, set))
         }
-        Some(_) => None,
+        Leaf::Rollout { .. } => None,
     };
     let by_path = tree.nodes().map(|n| (tree.path(n), n)).collect();
     let prior = ThetaGrid::of(&scenario.theta).mass;

@@ -192,14 +192,14 @@ impl crate::model::WithModel for StageJob<'_, '_> {
         let before = Stage::ALL.iter().position(|s| *s == self.stage).expect("a stage");
         let needs = |s: Stage| Stage::ALL[..before].contains(&s);
         if needs(Stage::Policy) {
-            out.policies = super::logged_policies(self.log)?;
+            out.policies = super::logged_policies(self.log, &out.names)?;
         }
         if needs(Stage::Jtable) {
-            out.jtables = super::logged_jtables(self.log, self.scenario)?;
+            out.jtables = super::logged_jtables(self.log, self.scenario, &out.names)?;
         }
         if needs(Stage::Tree) {
-            for name in self.scenario.trees.keys() {
-                out.trees.insert(name.clone(), self.log.tree(self.scenario, model.num_states(), name)?);
+            for (id, tree) in out.names.trees() {
+                out.trees.insert(id, self.log.tree(self.scenario, model.num_states(), &tree.name)?);
             }
         }
         if self.stage == Stage::Policy {

@@ -8,31 +8,44 @@ use crate::error::{Error, Result};
 use crate::learn::{JTable, Policy};
 use crate::log::RunLog;
 use crate::pipeline::Upstream;
-use crate::record::{Kind, Message, Stage};
-use crate::scenario::Scenario;
+use crate::record::{Message, Stage, Topic};
+use crate::scenario::{Names, PolicyId, Scenario};
 use std::collections::BTreeMap;
 
 /// Scenario sections the trees and the evaluation do not feed back into: a reusing run may
 /// change these and nothing else. (`name` only labels the run.)
 const DOWNSTREAM_KEYS: [&str; 4] = ["name", "trees", "replanners", "evaluation"];
 
-/// The logged policies, by name.
-pub fn logged_policies(log: &RunLog) -> Result<BTreeMap<String, Policy>> {
-    let mut policies = BTreeMap::new();
-    for name in log.names(Kind::Policy) {
-        policies.insert(name.to_string(), log.policy(name)?);
-    }
-    Ok(policies)
+/// Every policy of `scenario`, from its record in `log`.
+pub fn logged_policies(log: &RunLog, names: &Names) -> Result<BTreeMap<PolicyId, Policy>> {
+    names.policies().map(|(id, name)| Ok((id, log.policy(name)?))).collect()
 }
 
-/// The logged J tables, by policy, with `scenario`'s cap fallback for states no cell visited.
-pub fn logged_jtables(log: &RunLog, scenario: &Scenario) -> Result<BTreeMap<String, JTable>> {
+/// The J table of every policy in one of `scenario`'s policy sets, from its rows in `log`, with
+/// `scenario`'s cap fallback for states no cell visited; a table of another shape than the
+/// scenario's θ grid and model is refused, naming it.
+pub fn logged_jtables(log: &RunLog, scenario: &Scenario, names: &Names) -> Result<BTreeMap<PolicyId, JTable>> {
     let fallback = f64::from(scenario.jtables.step_cap) * scenario.costs.step;
+    let cells = scenario.theta.grid.edges.len() as u32 - 1;
+    let states = crate::model::describe(scenario).num_states();
     let mut tables = BTreeMap::new();
-    for name in log.names(Kind::JtableRow) {
+    for id in names.in_policy_sets() {
+        let name = names.policy_name(id);
+        if log.logged(&Topic::jtable(name)).next().is_none() {
+            return Err(Error::Usage(format!("{}: the run has no J table for `{name}` (it was cut before the J tables?)", log.file)));
+        }
         let mut table = log.jtable(name)?;
+        if (table.cells, table.states) != (cells, states) {
+            return Err(Error::Usage(format!(
+                "{}: {}: {} cells × {} states, but the scenario's θ grid and model have {cells} × {states}",
+                log.file,
+                Topic::jtable(name).path(),
+                table.cells,
+                table.states
+            )));
+        }
         table.fallback = fallback;
-        tables.insert(name.to_string(), table);
+        tables.insert(id, table);
     }
     Ok(tables)
 }
@@ -56,13 +69,9 @@ pub fn upstream(log: &RunLog, file: &str, scenario: &Scenario) -> Result<Upstrea
             upstream_changes.join("; ")
         )));
     }
-    let policies = logged_policies(log)?;
-    let jtables = logged_jtables(log, scenario)?;
-    for name in scenario.policy_sets.values().flatten() {
-        if !jtables.contains_key(name) {
-            return Err(Error::Usage(format!("--reuse {file}: the run has no J table for `{name}` (it was cut before the J tables?)")));
-        }
-    }
+    let names = Names::of(scenario);
+    let policies = logged_policies(log, &names)?;
+    let jtables = logged_jtables(log, scenario, &names)?;
     const UPSTREAM: [Stage; 3] = [Stage::Learn, Stage::Policy, Stage::Jtable];
     let records = log
         .sequence

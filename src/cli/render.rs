@@ -94,7 +94,7 @@ pub fn run_figure1(scenario: &Scenario, out: &RunOutput, dir: &Path) -> Result<(
     let mut drawn = Vec::new();
     for row in &spec.policies {
         for (k, theta) in spec.theta.iter().enumerate() {
-            let mut driver = OnDiscrete(controller_for(scenario, out, &grid, row));
+            let mut driver = OnDiscrete(controller_for(out, &grid, row));
             driver.0.begin();
             let mut rng = Stream::derive(scenario.seed, "figure1", row, k as u64);
             let (states, outcome) = trajectory(&model, *theta, &start, scenario.evaluation.step_cap, &mut rng, &mut driver);

@@ -3,6 +3,7 @@
 use crate::error::Result;
 use crate::log::read_run;
 use crate::report::{TableRow, figure2_png, figure2_series, figure2_svg, learner_of, table1, write_atomic, write_atomic_bytes};
+use crate::scenario::Names;
 use clap::Args;
 use std::path::PathBuf;
 
@@ -16,15 +17,12 @@ pub fn report(args: ReportArgs) -> Result<()> {
     let file = super::run_mcap(&args.run);
     let log = read_run(&file)?;
     let scenario = log.scenario()?;
-    let mut policies = std::collections::BTreeMap::new();
-    for name in scenario.policy_names() {
-        if let Ok(p) = log.policy(name) {
-            policies.insert(name.to_string(), p);
-        }
-    }
+    let names = Names::of(&scenario);
+    let policies: Vec<_> = scenario.policy_names().into_iter().filter_map(|name| log.policy(name).ok()).collect();
+    let sources = policies.iter().map(|p| (p.name.as_str(), &p.source)).collect();
     let mut rows = Vec::new();
     for row in &scenario.evaluation.policies {
-        rows.push(TableRow { name: row.clone(), learner: learner_of(&scenario, &policies, row), tally: log.tally(row)? });
+        rows.push(TableRow { name: row.clone(), learner: learner_of(&names, &sources, row), tally: log.tally(row)? });
     }
     let md = table1(&scenario, &rows);
     let dir = file.parent().unwrap_or(std::path::Path::new("."));

@@ -119,7 +119,7 @@ pub fn run(args: RunArgs) -> Result<()> {
         println!("policies and J tables reused from {} (learn and J-table stages not run)", source.display());
     }
     println!();
-    println!("{}", table1(&scenario, &table_rows(&scenario, &out)));
+    println!("{}", table1(&scenario, &table_rows(&out)));
     println!("{}", timings_md(&out.timings, threads));
     println!("run digest {}", out.digests["run"]);
     Ok(())

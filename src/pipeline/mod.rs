@@ -17,18 +17,20 @@ use crate::learn::{Controller, JTable, LearnOutput, Policy};
 use crate::model::{Model, WithModel};
 use crate::plan::{Deployed, Handoff, Replanner, Tree};
 use crate::record::{DigestRecord, Message, RecordExt, Recorder, Stage, Topic};
-use crate::scenario::{Row, Scenario, TreeSpec};
+use crate::scenario::{Leaf, Names, PolicyId, ResolvedTree, Row, Scenario, TreeId};
 pub use stages::StageContext;
 use std::collections::BTreeMap;
 
-/// Everything a run produced.
+/// Everything a run produced, keyed by the scenario's resolved ids.
 #[derive(Debug)]
 pub struct RunOutput {
     pub scenario_digest: String,
-    pub learned: BTreeMap<String, LearnOutput>,
-    pub policies: BTreeMap<String, Policy>,
-    pub jtables: BTreeMap<String, JTable>,
-    pub trees: BTreeMap<String, Tree>,
+    /// The scenario's names, resolved once: what the ids below stand for.
+    pub names: Names,
+    pub learned: BTreeMap<PolicyId, LearnOutput>,
+    pub policies: BTreeMap<PolicyId, Policy>,
+    pub jtables: BTreeMap<PolicyId, JTable>,
+    pub trees: BTreeMap<TreeId, Tree>,
     pub evals: Vec<EvalOutput>,
     /// Stage name → blake3 of its canonical output; `run` digests all of them.
     pub digests: BTreeMap<String, String>,
@@ -51,6 +53,7 @@ impl RunOutput {
     pub fn empty(scenario: &Scenario) -> RunOutput {
         RunOutput {
             scenario_digest: scenario.digest(),
+            names: Names::of(scenario),
             learned: BTreeMap::new(),
             policies: BTreeMap::new(),
             jtables: BTreeMap::new(),
@@ -59,6 +62,26 @@ impl RunOutput {
             digests: BTreeMap::new(),
             timings: Vec::new(),
         }
+    }
+
+    /// Policy `name` (learned, fixed or mirrored).
+    pub fn policy(&self, name: &str) -> &Policy {
+        &self.policies[&self.names.policy(name)]
+    }
+
+    /// The J table of policy `name`.
+    pub fn jtable(&self, name: &str) -> &JTable {
+        &self.jtables[&self.names.policy(name)]
+    }
+
+    /// Tree `name`.
+    pub fn tree(&self, name: &str) -> &Tree {
+        &self.trees[&self.names.tree(name)]
+    }
+
+    /// What learner `name` produced.
+    pub fn learned_by(&self, name: &str) -> &LearnOutput {
+        &self.learned[&self.names.policy(name)]
     }
 }
 
@@ -72,8 +95,8 @@ pub fn run<M: Model>(model: &M, scenario: &Scenario, rec: &mut (dyn Recorder + S
 /// logged (learning records, policies, J-table rows, their digests), in the order they were
 /// logged.
 pub struct Upstream {
-    pub policies: BTreeMap<String, Policy>,
-    pub jtables: BTreeMap<String, JTable>,
+    pub policies: BTreeMap<PolicyId, Policy>,
+    pub jtables: BTreeMap<PolicyId, JTable>,
     /// The upstream stages' digests (also among `records`, on `/digest`).
     pub digests: BTreeMap<String, String>,
     pub records: Vec<Message>,
@@ -142,26 +165,25 @@ fn note_digest(rec: &mut (dyn Recorder + Send), out: &mut RunOutput, stage: &str
 
 /// The controller that plays row `row` of Table 1: a stationary policy, a deployed tree
 /// (π^p_D, or the BAMCP deployment for a rollout leaf), or a robust replanner.
-pub fn controller_for<'a>(scenario: &'a Scenario, out: &'a RunOutput, theta_grid: &'a ThetaGrid, row: &'a str) -> Box<dyn Controller + 'a> {
-    let set_of = |spec: &TreeSpec| {
-        let set = &scenario.policy_sets[&spec.policy_set];
-        (set.iter().map(|p| &out.jtables[p]).collect(), set.iter().map(|p| &out.policies[p]).collect())
-    };
-    match scenario.row(row).expect("the scenario check made every row a policy, tree or replanner") {
-        Row::Policy(name) => Box::new(&out.policies[name]),
-        Row::Replanner { tree, spec } => {
-            let (jtables, policies) = set_of(spec);
-            Box::new(Replanner::new(&out.trees[tree], &theta_grid.mass, jtables, policies))
+pub fn controller_for<'a>(out: &'a RunOutput, theta_grid: &'a ThetaGrid, row: &str) -> Box<dyn Controller + 'a> {
+    let set_of =
+        |tree: &ResolvedTree| (tree.set.iter().map(|p| &out.jtables[p]).collect(), tree.set.iter().map(|p| &out.policies[p]).collect());
+    match out.names.row(row).expect("the scenario check made every row a policy, tree or replanner") {
+        Row::Policy(id) => Box::new(&out.policies[&id]),
+        Row::Replanner(id) => {
+            let (jtables, policies) = set_of(out.names.tree_of(id));
+            Box::new(Replanner::new(&out.trees[&id], &theta_grid.mass, jtables, policies))
         }
-        Row::Tree { name, spec } => {
-            let handoff = match spec.rollout() {
-                Some((policy, _)) => Handoff::Rollout(&out.policies[policy]),
-                None => {
-                    let (jtables, policies) = set_of(spec);
+        Row::Tree(id) => {
+            let tree = out.names.tree_of(id);
+            let handoff = match tree.leaf {
+                Leaf::Rollout { policy, .. } => Handoff::Rollout(&out.policies[&policy]),
+                Leaf::Bayes => {
+                    let (jtables, policies) = set_of(tree);
                     Handoff::BestOf { jtables, policies }
                 }
             };
-            Box::new(Deployed::new(&out.trees[name], &theta_grid.mass, handoff))
+            Box::new(Deployed::new(&out.trees[&id], &theta_grid.mass, handoff))
         }
     }
 }

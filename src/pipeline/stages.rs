@@ -10,9 +10,8 @@ use crate::learn::{JTableInput, LearnOutput, QFallback, estimate_jtable, fixed_p
 use crate::model::Model;
 use crate::plan::{SearchInput, Tree, search};
 use crate::record::{Ordered, RecordExt, Recorder, Topic};
-use crate::scenario::{Fallback, Prior, Scenario};
+use crate::scenario::{Fallback, Leaf, Prior, Scenario, TreeId};
 use rayon::prelude::*;
-use std::collections::BTreeMap;
 
 /// What every stage is handed.
 pub struct StageContext<'a, M: Model> {
@@ -45,8 +44,9 @@ pub fn learn_stage<M: Model>(cx: &StageContext<'_, M>, out: &mut RunOutput, rec:
     for (name, output) in learned {
         transitions += output.transitions;
         note_digest(rec, out, &format!("learn/{name}"), codec::digest(&(&output.q, &output.policy)));
-        out.policies.insert(name.clone(), output.policy.clone());
-        out.learned.insert(name, output);
+        let id = out.names.policy(&name);
+        out.policies.insert(id, output.policy.clone());
+        out.learned.insert(id, output);
     }
     transitions
 }
@@ -55,16 +55,17 @@ pub fn learn_stage<M: Model>(cx: &StageContext<'_, M>, out: &mut RunOutput, rec:
 pub fn policy_stage<M: Model>(cx: &StageContext<'_, M>, out: &mut RunOutput, rec: &mut (dyn Recorder + Send)) -> u64 {
     let StageContext { model, scenario, .. } = *cx;
     for (name, spec) in &scenario.fixed_policies {
-        out.policies.insert(name.clone(), fixed_policy(model, name, spec));
+        out.policies.insert(out.names.policy(name), fixed_policy(model, name, spec));
     }
     for (name, spec) in &scenario.mirrors {
-        let mirrored = mirror_policy(model, name, &out.policies[&spec.of]);
-        out.policies.insert(name.clone(), mirrored);
+        let mirrored = mirror_policy(model, name, &out.policies[&out.names.policy(&spec.of)]);
+        out.policies.insert(out.names.policy(name), mirrored);
     }
-    for (name, policy) in &out.policies {
-        rec.record(&Topic::policy(name), policy);
+    for (id, policy) in &out.policies {
+        rec.record(&Topic::policy(out.names.policy_name(*id)), policy);
     }
-    let policy_digests: Vec<(String, String)> = out.policies.iter().map(|(n, p)| (format!("policy/{n}"), codec::digest(p))).collect();
+    let policy_digests: Vec<(String, String)> =
+        out.policies.iter().map(|(id, p)| (format!("policy/{}", out.names.policy_name(*id)), codec::digest(p))).collect();
     for (stage, digest) in policy_digests {
         note_digest(rec, out, &stage, digest);
     }
@@ -76,24 +77,20 @@ pub fn policy_stage<M: Model>(cx: &StageContext<'_, M>, out: &mut RunOutput, rec
 pub fn jtable_stage<M: Model>(cx: &StageContext<'_, M>, out: &mut RunOutput, rec: &mut (dyn Recorder + Send)) -> u64 {
     let StageContext { model, scenario, theta_grid, progress } = *cx;
     let tick = |n: u64| progress.advance(n);
-    let needed: Vec<&String> = {
-        let mut names: Vec<&String> = scenario.policy_sets.values().flatten().collect();
-        names.sort();
-        names.dedup();
-        names
-    };
+    let needed = out.names.in_policy_sets();
     progress.stage("jtable", (needed.len() * theta_grid.cells()) as u64);
     let mut transitions = 0;
-    for name in needed {
+    for id in needed {
+        let name = out.names.policy_name(id).to_string();
         let q_fallback = match scenario.jtables.fallback {
             Fallback::Cap => None,
-            Fallback::Q => fallback_from_q(model, scenario, &out.learned, name),
+            Fallback::Q => fallback_from_q(model, scenario, out, &name),
         };
         let table = estimate_jtable(&JTableInput {
             model,
             q_fallback: q_fallback.as_ref().map(|(values, covers)| QFallback { values, covers }),
             tick: &tick,
-            policy: &out.policies[name],
+            policy: &out.policies[&id],
             prior: &scenario.theta.prior,
             theta_grid,
             spec: &scenario.jtables,
@@ -101,13 +98,13 @@ pub fn jtable_stage<M: Model>(cx: &StageContext<'_, M>, out: &mut RunOutput, rec
             seed: scenario.seed,
         });
         transitions += table.transitions;
-        let topic = Topic::jtable(name);
+        let topic = Topic::jtable(&name);
         for row in table.rows(&theta_grid.edges) {
             rec.record(&topic, &row);
         }
         note_digest(rec, out, &format!("jtable/{name}"), codec::digest(&table));
         rec.boundary();
-        out.jtables.insert(name.clone(), table);
+        out.jtables.insert(id, table);
     }
     progress.finish_stage();
     rec.boundary();
@@ -119,43 +116,47 @@ pub fn tree_stage<M: Model>(cx: &StageContext<'_, M>, out: &mut RunOutput, rec: 
     let StageContext { model, scenario, theta_grid, progress } = *cx;
     let tick = |n: u64| progress.advance(n);
     progress.stage("tree", scenario.trees.values().map(|t| u64::from(t.simulations)).sum());
-    let trees: Vec<_> = scenario.trees.iter().collect();
+    let trees: Vec<_> = out.names.trees().collect();
     let ordered = Ordered::new(rec, trees.len());
-    let grown: Vec<(String, Tree, u64)> = trees
+    let grown: Vec<(TreeId, Tree, u64)> = trees
         .par_iter()
         .enumerate()
-        .map(|(i, (name, spec))| {
+        .map(|(i, (id, tree))| {
             let mut lane = ordered.lane(i);
-            let set = &scenario.policy_sets[&spec.policy_set];
+            let name = &tree.name;
             let mut rng = crate::rng::Stream::derive(scenario.seed, "plan", &format!("{name}/root"), 0);
             let input = SearchInput {
                 model,
                 name,
-                spec,
+                spec: &tree.spec,
                 prior: &scenario.theta.prior,
                 theta_grid,
-                jtables: set.iter().map(|p| &out.jtables[p]).collect(),
-                rollout: spec.rollout().map(|(policy, step_cap)| (&out.policies[policy], step_cap)),
+                jtables: tree.set.iter().map(|p| &out.jtables[p]).collect(),
+                rollout: match tree.leaf {
+                    Leaf::Bayes => None,
+                    Leaf::Rollout { policy, step_cap } => Some((&out.policies[&policy], step_cap)),
+                },
                 root: model.initial(scenario.evaluation.start, 0.0, &mut rng),
                 seed: scenario.seed,
                 tick: &tick,
             };
-            let (tree, n) = search(&input, &mut lane);
+            let (grown, n) = search(&input, &mut lane);
             let topic = Topic::node(name);
-            for node in tree.nodes() {
-                lane.record_with(&topic, || tree.node_record(node));
+            for node in grown.nodes() {
+                lane.record_with(&topic, || grown.node_record(node));
             }
             lane.boundary();
-            ((*name).clone(), tree, n)
+            (*id, grown, n)
         })
         .collect();
     drop(ordered);
     progress.finish_stage();
     let mut transitions = 0;
-    for (name, tree, n) in grown {
+    for (id, tree, n) in grown {
         transitions += n;
-        note_digest(rec, out, &format!("tree/{name}"), codec::digest(&tree));
-        out.trees.insert(name, tree);
+        let stage = format!("tree/{}", out.names.tree_of(id).name);
+        note_digest(rec, out, &stage, codec::digest(&tree));
+        out.trees.insert(id, tree);
     }
     rec.boundary();
     transitions
@@ -171,7 +172,7 @@ pub fn eval_stage<M: Model>(cx: &StageContext<'_, M>, out: &mut RunOutput, rec: 
     for row in &spec.policies {
         progress.stage(&format!("eval {row}"), u64::from(spec.episodes));
         let job = EvalJob { spec, bins: &bins, seed: scenario.seed, tick: &tick };
-        let output = evaluate(model, row, || controller_for(scenario, out, theta_grid, row), &job, rec);
+        let output = evaluate(model, row, || controller_for(out, theta_grid, row), &job, rec);
         progress.finish_stage();
         transitions += output.transitions;
         rec.record(&Topic::tally(row), &output.tally);
@@ -185,20 +186,16 @@ pub fn eval_stage<M: Model>(cx: &StageContext<'_, M>, out: &mut RunOutput, rec: 
 /// min_u Q(s, u) per state for a learned policy, or for a mirror from its original's table read
 /// through the mirror map, with the θ cells its learner's belief covers (mirrored for a mirror);
 /// `None` for fixed policies.
-fn fallback_from_q<M: Model>(
-    model: &M,
-    scenario: &Scenario,
-    learned: &BTreeMap<String, LearnOutput>,
-    name: &str,
-) -> Option<(Vec<f64>, Vec<bool>)> {
+fn fallback_from_q<M: Model>(model: &M, scenario: &Scenario, out: &RunOutput, name: &str) -> Option<(Vec<f64>, Vec<bool>)> {
+    let learned = |name: &str| out.learned.get(&out.names.policy(name));
     let states = model.num_states();
     let covers = |belief: &Prior| ThetaGrid::new(&scenario.theta.grid.edges, belief).mass.iter().map(|m| *m > 0.0).collect();
-    if let Some(own) = learned.get(name) {
+    if let Some(own) = learned(name) {
         let belief = &scenario.learners[name].belief;
         return Some(((0..states).map(|s| own.q.min_value(s)).collect(), covers(belief)));
     }
     let of = &scenario.mirrors.get(name)?.of;
-    let original = learned.get(of)?;
+    let original = learned(of)?;
     let values = (0..states).map(|s| original.q.min_value(model.mirror_state(s).expect("mirrors need a mirror map"))).collect();
     Some((values, covers(&mirrored(&scenario.learners[of].belief))))
 }

@@ -22,10 +22,11 @@ pub fn write_atomic_bytes(path: &Path, contents: &[u8]) -> Result<()> {
 }
 
 /// The Table 1 rows of a finished run, in evaluation order.
-pub fn table_rows(scenario: &Scenario, out: &RunOutput) -> Vec<TableRow> {
+pub fn table_rows(out: &RunOutput) -> Vec<TableRow> {
+    let sources = out.policies.iter().map(|(id, p)| (out.names.policy_name(*id), &p.source)).collect();
     out.evals
         .iter()
-        .map(|e| TableRow { name: e.row.clone(), learner: learner_of(scenario, &out.policies, &e.row), tally: e.tally.clone() })
+        .map(|e| TableRow { name: e.row.clone(), learner: learner_of(&out.names, &sources, &e.row), tally: e.tally.clone() })
         .collect()
 }
 
@@ -33,7 +34,7 @@ pub fn table_rows(scenario: &Scenario, out: &RunOutput) -> Vec<TableRow> {
 pub fn write_run_dir(dir: &Path, scenario: &Scenario, out: &RunOutput, threads: usize) -> Result<()> {
     let digests = serde_json::to_string_pretty(&out.digests).expect("digests serialise") + "\n";
     write_atomic(&dir.join("digests.json"), &digests)?;
-    write_atomic(&dir.join("table1.md"), &table1(scenario, &table_rows(scenario, out)))?;
+    write_atomic(&dir.join("table1.md"), &table1(scenario, &table_rows(out)))?;
     write_atomic(&dir.join("timings.md"), &timings_md(&out.timings, threads))?;
     if out.evals.iter().any(|e| e.tally.bins.len() > 1) {
         let series = figure2_series(scenario, out.evals.iter().map(|e| (e.row.as_str(), &e.tally)));

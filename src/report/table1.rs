@@ -2,9 +2,9 @@
 //! the scenario gives a reference for, and the learner behind every row.
 
 use crate::eval::{Tally, wilson};
-use crate::learn::{Policy, PolicySource};
+use crate::learn::PolicySource;
 use crate::pipeline::StageTiming;
-use crate::scenario::{Row, Scenario};
+use crate::scenario::{Leaf, Names, ResolvedTree, Row, Scenario};
 use std::collections::BTreeMap;
 use std::fmt::Write;
 
@@ -21,41 +21,46 @@ fn rate(t: &Tally, k: u32) -> String {
     format!("{:.2} [{:.2}, {:.2}]", t.percent(k), 100.0 * lo, 100.0 * hi)
 }
 
-fn source(policies: &BTreeMap<String, Policy>, name: &str) -> String {
-    match policies.get(name).map(|p| &p.source) {
+/// Each policy's source, by policy name.
+pub type Sources<'a> = BTreeMap<&'a str, &'a PolicySource>;
+
+fn source(sources: &Sources<'_>, name: &str) -> String {
+    match sources.get(name) {
         Some(PolicySource::RobustQ) => "robust Q-learning".into(),
         Some(PolicySource::RobustCe) => "robust certainty equivalence".into(),
         Some(PolicySource::Fixed) => "fixed".into(),
-        Some(PolicySource::Mirror { of }) => format!("mirror of {of} ({})", source(policies, of)),
+        Some(PolicySource::Mirror { of }) => format!("mirror of {of} ({})", source(sources, of)),
         None => "?".into(),
     }
 }
 
 /// What produced a row: a policy's learner, or the tree / replanner over which policy set.
-pub fn learner_of(scenario: &Scenario, policies: &BTreeMap<String, Policy>, row: &str) -> String {
+pub fn learner_of(names: &Names, sources: &Sources<'_>, row: &str) -> String {
     // A mirror shares its original's learner; list each learner once.
-    let base = |p: &str| match policies.get(p).map(|p| &p.source) {
-        Some(PolicySource::Mirror { of }) => source(policies, of),
-        _ => source(policies, p),
+    let base = |p: &str| match sources.get(p) {
+        Some(PolicySource::Mirror { of }) => source(sources, of),
+        _ => source(sources, p),
     };
-    let set_sources = |set: &str| {
-        let mut kinds: Vec<String> = scenario.policy_sets[set].iter().map(|p| base(p)).collect();
+    let set_sources = |tree: &ResolvedTree| {
+        let mut kinds: Vec<String> = tree.set.iter().map(|p| base(names.policy_name(*p))).collect();
         kinds.sort();
         kinds.dedup();
         kinds.join(", ")
     };
-    match scenario.row(row) {
-        Some(Row::Tree { spec, .. }) => {
-            let leaf = match spec.rollout() {
-                None => "Bayesian leaf".to_string(),
-                Some((policy, _)) => format!("rollout leaf with {policy}"),
+    match names.row(row) {
+        Some(Row::Tree(id)) => {
+            let tree = names.tree_of(id);
+            let leaf = match tree.leaf {
+                Leaf::Bayes => "Bayesian leaf".to_string(),
+                Leaf::Rollout { policy, .. } => format!("rollout leaf with {}", names.policy_name(policy)),
             };
-            format!("tree D={} over {} ({leaf}; {})", spec.depth, spec.policy_set, set_sources(&spec.policy_set))
+            format!("tree D={} over {} ({leaf}; {})", tree.spec.depth, tree.spec.policy_set, set_sources(tree))
         }
-        Some(Row::Replanner { tree, spec }) => {
-            format!("replanning over {} with {tree}'s counts ({})", spec.policy_set, set_sources(&spec.policy_set))
+        Some(Row::Replanner(id)) => {
+            let tree = names.tree_of(id);
+            format!("replanning over {} with {}'s counts ({})", tree.spec.policy_set, tree.name, set_sources(tree))
         }
-        Some(Row::Policy(_)) | None => source(policies, row),
+        Some(Row::Policy(_)) | None => source(sources, row),
     }
 }
 

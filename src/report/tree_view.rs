@@ -9,7 +9,7 @@ use crate::learn::JTable;
 use crate::log::RunLog;
 use crate::model::{Describe, outcome_label};
 use crate::plan::{Action, NodeId, ROOT, Tree, best_policy, posterior};
-use crate::scenario::Scenario;
+use crate::scenario::{Leaf, Names, Scenario};
 use serde::Serialize;
 
 /// One edge of a described node.
@@ -97,13 +97,14 @@ impl LoggedTree {
                 .ok_or_else(|| Error::Usage("the run has no trees".into()))?,
         };
         let tree = log.tree(scenario, model.num_states(), &name)?;
-        let spec = &scenario.trees[&name];
-        let set = scenario.policy_sets[&spec.policy_set].clone();
-        let jtables = match spec.rollout() {
-            None => set.iter().map(|p| log.jtable(p)).collect::<Result<Vec<_>>>()?,
-            Some(_) => Vec::new(),
+        let names = Names::of(scenario);
+        let resolved = names.tree_of(names.tree(&name));
+        let set: Vec<String> = resolved.set.iter().map(|p| names.policy_name(*p).to_string()).collect();
+        let jtables = match resolved.leaf {
+            Leaf::Bayes => set.iter().map(|p| log.jtable(p)).collect::<Result<Vec<_>>>()?,
+            Leaf::Rollout { .. } => Vec::new(),
         };
-        Ok(LoggedTree { name, tree, set_name: spec.policy_set.clone(), set, jtables, grid: ThetaGrid::of(&scenario.theta) })
+        Ok(LoggedTree { name, tree, set_name: resolved.spec.policy_set.clone(), set, jtables, grid: ThetaGrid::of(&scenario.theta) })
     }
 
     /// The leaf rule's pick at `node`, for a Bayesian-leaf tree and a non-terminal node.

@@ -3,12 +3,14 @@
 mod load;
 mod locate;
 mod peg;
+mod resolve;
 mod types;
 mod validate;
 
 pub use load::{ModelCheck, PROFILES_KEY, declared_profiles, load_file, load_str, read_text};
 pub use locate::line_column;
 pub use peg::PegParams;
+pub use resolve::{Leaf, Names, PolicyId, ResolvedTree, Row, TreeId};
 pub use types::*;
 pub use validate::{Invalid, increasing, limits};
 

@@ -285,39 +285,7 @@ pub struct ReferenceRow {
     pub colour: Option<String>,
 }
 
-/// What a row of Table 1 (or any evaluated name) is; the scenario check made every row one.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Row<'a> {
-    /// A stationary policy: learned, fixed or mirrored.
-    Policy(&'a str),
-    /// A deployed tree (π^p_D, or the BAMCP deployment for a rollout leaf).
-    Tree { name: &'a str, spec: &'a TreeSpec },
-    /// Robust replanning with the counts of tree `tree`.
-    Replanner { tree: &'a str, spec: &'a TreeSpec },
-}
-
-impl TreeSpec {
-    /// The rollout policy and step cap of a BAMCP-style tree; `None` for the Bayesian leaf.
-    pub fn rollout(&self) -> Option<(&str, u32)> {
-        match &self.leaf {
-            LeafSpec::Bayes => None,
-            LeafSpec::Rollout { policy, step_cap } => Some((policy.as_str(), *step_cap)),
-        }
-    }
-}
-
 impl Scenario {
-    /// What the evaluated name `name` is, if anything.
-    pub fn row<'a>(&'a self, name: &'a str) -> Option<Row<'a>> {
-        if let Some(spec) = self.trees.get(name) {
-            return Some(Row::Tree { name, spec });
-        }
-        if let Some(r) = self.replanners.get(name) {
-            return Some(Row::Replanner { tree: &r.tree, spec: self.trees.get(&r.tree)? });
-        }
-        self.policy_names().contains(&name).then_some(Row::Policy(name))
-    }
-
     /// Every policy name, in a fixed order: learners, fixed policies, mirrors.
     pub fn policy_names(&self) -> Vec<&str> {
         self.learners.keys().chain(self.fixed_policies.keys()).chain(self.mirrors.keys()).map(String::as_str).collect()

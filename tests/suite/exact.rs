@@ -93,9 +93,9 @@ fn tiger_root_values_match_the_exact_depth_3_values() {
     s.trees.get_mut("tree-d3").unwrap().simulations = 400_000;
     let out = run(&s);
     let set = &s.policy_sets["M"];
-    let js: Vec<[[f64; 3]; 2]> = set.iter().map(|p| [0, 1].map(|t| tiger_j(&out.policies[p].actions, t, s.jtables.step_cap))).collect();
+    let js: Vec<[[f64; 3]; 2]> = set.iter().map(|p| [0, 1].map(|t| tiger_j(&out.policy(p).actions, t, s.jtables.step_cap))).collect();
     let exact = tiger_q(0.5, 0, 0, 3, &js);
-    let tree = &out.trees["tree-d3"];
+    let tree = out.tree("tree-d3");
     let got = root_q(tree);
     assert_eq!(tree.greedy(ROOT), Some(Action(0)), "listen first: {got:?}");
     assert!((got[0].2 - exact[0]).abs() < 0.15, "listen: tree {got:?} exact {exact:?}");
@@ -240,11 +240,11 @@ fn chain_tree_matches_exact_values_and_beats_the_robust_policy() {
     let out = run(&s_ci);
     let set = &s_ci.policy_sets["M"];
     let js: Vec<Vec<Vec<f64>>> =
-        set.iter().map(|p| (0..3).map(|t| chain_j(&out.policies[p].actions, t, s_ci.jtables.step_cap)).collect()).collect();
+        set.iter().map(|p| (0..3).map(|t| chain_j(&out.policy(p).actions, t, s_ci.jtables.step_cap)).collect()).collect();
     let prior = [1.0 / 3.0; 3];
     for (name, depth) in [("tree-d2", 2), ("tree-d3", 3)] {
         let exact = chain_q(&prior, 0, 0, depth, &js);
-        let tree = &out.trees[name];
+        let tree = out.tree(name);
         let best = tree.greedy(ROOT).unwrap();
         let exact_best = (0..5).min_by(|a, b| exact[*a].total_cmp(&exact[*b])).unwrap();
         let q = tree.edge_q[tree.edge(ROOT, best)];

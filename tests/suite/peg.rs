@@ -162,10 +162,10 @@ fn q_fallback_is_used_only_inside_the_learners_belief() {
     let scenario = scenario("peg_in_hole", Some("ci"));
     let out = super::common::run(&scenario);
     let unknown = scenario.jtables.truncated_cost + f64::from(scenario.jtables.step_cap) * scenario.costs.step;
-    let q = &out.learned["robust-left"].q;
+    let q = &out.learned_by("robust-left").q;
     let m = model();
     for (name, covered) in [("robust-left", [0, 1]), ("robust-left-mirror", [6, 7])] {
-        let table = &out.jtables[name];
+        let table = out.jtable(name);
         let (mut outside, mut inside) = (0, 0);
         for cell in 0..table.cells as usize {
             for s in 0..table.states {
@@ -185,10 +185,8 @@ fn q_fallback_is_used_only_inside_the_learners_belief() {
         assert!(inside > 0 && outside > 0);
     }
     // robust's belief is the whole prior: its Q stands in everywhere.
-    let robust = &out.jtables["robust"];
-    assert!(
-        (0..robust.cells as usize).all(|c| (0..robust.states).all(
-            |s| robust.visits[c * robust.states as usize + s as usize] > 0 || robust.get(c, s) == out.learned["robust"].q.min_value(s)
-        ))
-    );
+    let robust = out.jtable("robust");
+    assert!((0..robust.cells as usize).all(|c| (0..robust.states).all(
+        |s| robust.visits[c * robust.states as usize + s as usize] > 0 || robust.get(c, s) == out.learned_by("robust").q.min_value(s)
+    )));
 }
