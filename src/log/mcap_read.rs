@@ -210,10 +210,13 @@ fn check_version(path: &Path, offset: u64, fields: &BTreeMap<String, String>) ->
 }
 
 impl RunLog {
-    /// The resolved scenario the run was made from.
+    /// The resolved scenario the run was made from, once the file's records are known to be in
+    /// the order a run of it writes them ([`super::check_order`]).
     pub fn scenario(&self) -> Result<crate::Scenario> {
         let text = self.metadata.get("scenario_toml").ok_or_else(|| Error::Usage("the run has no scenario_toml metadata".into()))?;
-        crate::load_scenario_str(text, "run metadata scenario_toml", None)
+        let scenario = crate::load_scenario_str(text, "run metadata scenario_toml", None)?;
+        super::check_order(self, &scenario)?;
+        Ok(scenario)
     }
 
     /// The records of `topic`, at least one of them.

@@ -3,12 +3,14 @@
 
 mod mcap_read;
 mod mcap_sink;
+mod order;
 mod recover;
 mod scan;
 mod schemas;
 
 pub use mcap_read::{Logged, RunLog, read_run, read_run_bytes, read_run_partial};
 pub use mcap_sink::{McapRecorder, REUSED_FROM, RunMetadata};
+pub use order::check_order;
 pub use recover::{RECOVERED_FROM, Recovered, recover};
 pub use scan::{End, Item, MAGIC, Scan, ScanError, scan};
 pub use schemas::schema_for;

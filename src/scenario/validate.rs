@@ -254,6 +254,10 @@ pub fn validate(s: &Scenario) -> Check {
     }
     for (i, row) in e.policies.iter().enumerate() {
         known(&format!("evaluation.policies.{i}"), row, "policy, tree or replanner", &rows)?;
+        // A row evaluated twice would log two tallies on one topic and one digest for both.
+        if e.policies[..i].contains(row) {
+            return Err(Invalid::at(&format!("evaluation.policies.{i}"), "each row once", format!("`{row}` again")));
+        }
     }
     if let Some(bins) = &e.bins {
         increasing("evaluation.bins", bins, 2)?;

@@ -23,20 +23,28 @@ fn run(scenario: &Path, out: &Path, log: &str) {
 }
 
 /// How [`rewrite`] changes a run file on the way: channel topics, message texts (by file
-/// position and original topic) and the `tenon.run` metadata.
+/// position and original topic), the `tenon.run` metadata, and the order of the messages
+/// (output position → input position).
 struct Edits<'a> {
     topic: &'a dyn Fn(&str) -> String,
     message: &'a dyn Fn(usize, &str, &str) -> String,
     metadata: &'a dyn Fn(&mut BTreeMap<String, String>),
+    order: &'a dyn Fn(usize) -> usize,
 }
 
-/// A copy of `input`, record for record, with `edits` applied.
+impl Edits<'_> {
+    const NONE: Edits<'static> =
+        Edits { topic: &|t| t.to_string(), message: &|_, _, text| text.to_string(), metadata: &|_| {}, order: &|k| k };
+}
+
+/// A copy of `input`, record for record, with `edits` applied. Schemas and channels go first,
+/// so that messages can be written in any order.
 fn rewrite(input: &Path, output: &Path, edits: &Edits<'_>) {
     let bytes = std::fs::read(input).unwrap();
     let scanned = scan(&bytes).unwrap();
     let file = std::io::BufWriter::new(std::fs::File::create(output).unwrap());
     let mut w = mcap::WriteOptions::new().library(scanned.library.clone()).compression(None).create(file).unwrap();
-    let (mut schemas, mut channels, mut topics, mut k) = (BTreeMap::new(), BTreeMap::new(), BTreeMap::new(), 0);
+    let (mut schemas, mut channels, mut topics, mut messages) = (BTreeMap::new(), BTreeMap::new(), BTreeMap::new(), Vec::new());
     for item in &scanned.items {
         match item {
             Item::Schema { id, name, encoding, data, .. } => {
@@ -47,22 +55,26 @@ fn rewrite(input: &Path, output: &Path, edits: &Edits<'_>) {
                 channels.insert(*id, w.add_channel(schemas[schema_id], &new, message_encoding, &BTreeMap::new()).unwrap());
                 topics.insert(*id, topic.clone());
             }
-            Item::Message { channel_id, sequence, log_time, data, .. } => {
-                let header = mcap::records::MessageHeader {
-                    channel_id: channels[channel_id],
-                    sequence: *sequence,
-                    log_time: *log_time,
-                    publish_time: *log_time,
-                };
-                let text = (edits.message)(k, &topics[channel_id], std::str::from_utf8(data).unwrap());
-                w.write_to_known_channel(&header, text.as_bytes()).unwrap();
-                k += 1;
-            }
-            Item::Metadata { name, fields, .. } => {
-                let mut fields = fields.clone();
-                (edits.metadata)(&mut fields);
-                w.write_metadata(&mcap::records::Metadata { name: name.clone(), metadata: fields }).unwrap();
-            }
+            Item::Message { .. } => messages.push(item),
+            Item::Metadata { .. } => {}
+        }
+    }
+    for k in 0..messages.len() {
+        let Item::Message { channel_id, sequence, log_time, data, .. } = messages[(edits.order)(k)] else { unreachable!() };
+        let header = mcap::records::MessageHeader {
+            channel_id: channels[channel_id],
+            sequence: *sequence,
+            log_time: *log_time,
+            publish_time: *log_time,
+        };
+        let text = (edits.message)(k, &topics[channel_id], std::str::from_utf8(data).unwrap());
+        w.write_to_known_channel(&header, text.as_bytes()).unwrap();
+    }
+    for item in &scanned.items {
+        if let Item::Metadata { name, fields, .. } = item {
+            let mut fields = fields.clone();
+            (edits.metadata)(&mut fields);
+            w.write_metadata(&mcap::records::Metadata { name: name.clone(), metadata: fields }).unwrap();
         }
     }
     w.finish().unwrap();
@@ -71,7 +83,7 @@ fn rewrite(input: &Path, output: &Path, edits: &Edits<'_>) {
 /// A copy of `input` with the message at file position `target` replaced by `edit` of its text.
 fn tamper(input: &Path, output: &Path, target: usize, edit: impl Fn(&str) -> String) {
     let message = |k: usize, _: &str, text: &str| if k == target { edit(text) } else { text.to_string() };
-    rewrite(input, output, &Edits { topic: &|t| t.to_string(), message: &message, metadata: &|_| {} });
+    rewrite(input, output, &Edits { message: &message, ..Edits::NONE });
 }
 
 #[test]
@@ -268,7 +280,7 @@ fn as_format_1(input: &Path, output: &Path, replanners: &[&str]) {
         fields.remove("digest_version");
     };
     let topic = |t: &str| t.strip_prefix("/tree/").map_or(t.to_string(), |rest| format!("/plan/{rest}"));
-    rewrite(input, output, &Edits { topic: &topic, message: &message, metadata: &metadata });
+    rewrite(input, output, &Edits { topic: &topic, message: &message, metadata: &metadata, ..Edits::NONE });
 }
 
 #[test]
@@ -303,5 +315,62 @@ fn a_refused_run_leaves_the_earlier_run_alone() {
     assert!(err.contains("which the new run would replace"), "{err}");
     assert_eq!(std::fs::read(dir.join("digests.json")).unwrap(), digests);
     assert!(dir.join("run.mcap").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn records_out_of_order_twice_or_about_unknown_names_are_refused_by_every_reader() {
+    let dir = temp("order");
+    run(&root().join("scenarios/tiger.toml"), &dir, "summary");
+    let file = dir.join("run.mcap");
+    let log = tenon::log::read_run(&file).unwrap();
+    let at = |topic: &str| log.sequence.iter().position(|m| m.topic.path() == topic).unwrap_or_else(|| panic!("{topic}"));
+    let first_policy = log.sequence.iter().position(|m| m.topic.kind == tenon::record::Kind::Policy).unwrap();
+    let (jtable_row, tally) = (at("/jtable/open-left"), at("/eval/tree-d3/summary"));
+    let swap = |a: usize, b: usize| {
+        move |k: usize| {
+            if k == a {
+                b
+            } else if k == b {
+                a
+            } else {
+                k
+            }
+        }
+    };
+    let (moved, twice) = (swap(first_policy, jtable_row), move |k: usize| if k == tally + 1 { tally } else { k });
+    type Order<'a> = &'a dyn Fn(usize) -> usize;
+    let cases: [(&str, usize, Order<'_>); 3] = [
+        // A J-table row swapped with the first policy: every record still there, in another
+        // order; the second policy is the first record out of place.
+        ("moved", first_policy + 1, &moved),
+        // A row's tally twice, the second where its digest was.
+        ("twice", tally + 1, &twice),
+        // A tally about a row the scenario does not evaluate (its topic renamed).
+        ("unknown", tally, &|k| k),
+    ];
+    for (label, position, order) in cases {
+        let bad = dir.join(format!("{label}.mcap"));
+        let topic =
+            |t: &str| if label == "unknown" && t == "/eval/tree-d3/summary" { "/eval/nobody/summary".to_string() } else { t.to_string() };
+        rewrite(&file, &bad, &Edits { topic: &topic, order, ..Edits::NONE });
+        let offset = tenon::log::read_run(&bad).unwrap().sequence[position].offset;
+        let path = bad.to_str().unwrap();
+        let reuse = dir.join(format!("{label}-reuse"));
+        let tiger = root().join("scenarios/tiger.toml");
+        let commands: [Vec<&str>; 5] = [
+            vec!["report", path],
+            vec!["tree", path, "--tree", "tree-d3"],
+            vec!["diff", file.to_str().unwrap(), path],
+            vec!["replay", path],
+            vec!["run", tiger.to_str().unwrap(), "--profile", "ci", "--reuse", path, "--out", reuse.to_str().unwrap()],
+        ];
+        for args in commands {
+            let (code, _, err) = tenon(&args);
+            assert_eq!(code, 2, "{label}: tenon {args:?}: {err}");
+            assert!(err.contains(&format!("{path}: at byte {offset}:")), "{label}: tenon {args:?} names the record: {err}");
+        }
+        assert!(!reuse.join("run.mcap").exists(), "{label}: a refused reuse writes no run");
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }

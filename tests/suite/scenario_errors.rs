@@ -193,3 +193,14 @@ fn a_peg_grid_whose_state_count_overflows_u32_is_refused() {
     assert!(err.contains("field `state_grid.axes`") && err.contains("discrete states (the product of bins per axis)"), "{err}");
     assert!(err.contains("found 7086912308850"), "the count is computed in u64: {err}");
 }
+
+#[test]
+fn a_row_evaluated_twice_is_refused() {
+    // Two tallies on one topic and one digest for both: the log could not tell them apart.
+    let e = check_broken(
+        "twice",
+        r#"policies = ["open-left", "listen-then-open","#,
+        r#"policies = ["open-left", "listen-then-open", "open-left","#,
+    );
+    assert_names(&e, 89, "evaluation.policies.2", "expected each row once, found `open-left` again");
+}
