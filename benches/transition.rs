@@ -1,11 +1,13 @@
 //! Peg-in-hole transitions per second on one core, from realistic states (`PegInHole::random_walk`:
-//! training starts, P(down) = 0.4, as in PEG_IN_HOLE.md Appendix A). Prints physics steps per
-//! transition too.
+//! training starts, P(down) = 0.4, as in PEG_IN_HOLE.md Appendix A), always by fresh physics
+//! (`settle_fresh`: criterion repeats the same workload, which the free-space memo would
+//! otherwise answer from memory). Prints physics steps per transition and µs per physics step,
+//! split into transitions clear of the workpiece (the memo's) and those near or in contact.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use std::path::Path;
-use tenon::model::{Model, PegInHole, PegState};
-use tenon::rng::Stream;
+use std::time::Instant;
+use tenon::model::{PegInHole, PegState};
 use tenon::scenario::ModelSpec;
 
 const SAMPLES: usize = 200;
@@ -14,25 +16,41 @@ fn workload(m: &PegInHole) -> Vec<(f64, PegState, u32)> {
     m.random_walk(SAMPLES, 11).into_iter().map(|(theta, x, action, _)| (theta, x, action)).collect()
 }
 
+/// Physics steps, transitions and seconds of one pass over `work`, for the clear and the other
+/// transitions.
+fn split(m: &PegInHole, work: &[(f64, PegState, u32)]) {
+    let mut totals = [(0u64, 0u64, 0.0f64); 2];
+    for (theta, x, action) in work {
+        let start = Instant::now();
+        let (next, clear) = m.settle_fresh(*theta, x, *action);
+        let t = &mut totals[usize::from(clear)];
+        *t = (t.0 + u64::from(next.physics_steps), t.1 + 1, t.2 + start.elapsed().as_secs_f64());
+    }
+    for (label, (steps, n, seconds)) in ["near or in contact", "clear of the workpiece"].iter().zip(totals) {
+        if n > 0 {
+            eprintln!(
+                "peg_in_hole, {label}: {n} transitions, {:.1} physics steps per transition, {:.2} µs per physics step, {:.0} transitions/s",
+                steps as f64 / n as f64,
+                1e6 * seconds / steps as f64,
+                n as f64 / seconds
+            );
+        }
+    }
+}
+
 fn transition(c: &mut Criterion) {
     let s = tenon::load_scenario(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/peg_in_hole.toml"), None).unwrap();
     let ModelSpec::PegInHole(p) = &s.model else { unreachable!() };
     let m = PegInHole::new(p, s.state_grid.as_ref().unwrap(), &s.costs);
     let work = workload(&m);
-    let mut rng = Stream::derive(0, "bench", "step", 0);
-    let before = m.work().physics_steps;
-    for (theta, x, action) in &work {
-        m.step(*theta, x, *action, &mut rng);
-    }
-    let steps = (m.work().physics_steps - before) as f64 / SAMPLES as f64;
-    eprintln!("peg_in_hole: {steps:.1} physics steps per transition over {SAMPLES} transitions");
+    split(&m, &work);
     let mut group = c.benchmark_group("transition");
     group.throughput(Throughput::Elements(SAMPLES as u64));
     group.sample_size(10);
-    group.bench_function("peg_in_hole (transitions)", |b| {
+    group.bench_function("peg_in_hole (transitions, fresh physics)", |b| {
         b.iter(|| {
             for (theta, x, action) in &work {
-                std::hint::black_box(m.step(*theta, x, *action, &mut rng));
+                std::hint::black_box(m.settle_fresh(*theta, x, *action));
             }
         })
     });

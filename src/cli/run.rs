@@ -110,9 +110,11 @@ pub fn run(args: RunArgs) -> Result<()> {
         transitions: out.timings.iter().map(|t| t.transitions).sum(),
         physics_steps: out.timings.iter().map(|t| t.physics_steps).sum(),
         hold_caps: out.timings.iter().map(|t| t.hold_caps).sum(),
+        remembered: out.timings.iter().map(|t| t.remembered).sum(),
         cpu_s: crate::pipeline::process_cpu_seconds(),
     });
-    write_run_dir(&dir, &scenario, &out, threads)?;
+    let peak = crate::pipeline::peak_memory_bytes();
+    write_run_dir(&dir, &scenario, &out, threads, peak)?;
     super::render::run_figure1(&scenario, &out, &dir)?;
     println!("{} ({} profile, seed {}) -> {}", scenario.name, profile_name, scenario.seed, dir.display());
     if let Some(source) = &args.reuse {
@@ -120,7 +122,7 @@ pub fn run(args: RunArgs) -> Result<()> {
     }
     println!();
     println!("{}", table1(&scenario, &table_rows(&out)));
-    println!("{}", timings_md(&out.timings, threads));
+    println!("{}", timings_md(&out.timings, threads, peak));
     println!("run digest {}", out.digests["run"]);
     Ok(())
 }

@@ -4,6 +4,7 @@
 //! algorithms can be checked against ground truth.
 
 mod chain;
+mod free_space;
 pub mod peg_in_hole;
 mod simulate;
 mod tiger;
@@ -111,6 +112,8 @@ pub struct Work {
     pub physics_steps: u64,
     /// Transitions that hit the hold cap instead of coming to rest by the stationarity rule.
     pub hold_caps: u64,
+    /// Transitions answered from memory instead of simulated (peg: free-space transitions).
+    pub remembered: u64,
 }
 
 /// The discrete outcome of a transition: the next discrete state, or GOAL / OUTSIDE.

@@ -8,6 +8,7 @@
 //! rest, zero velocity, hand pose), so it is a pure function of (θ, state, action) and any
 //! logged transition can be re-run on its own.
 
+use super::free_space::FreeSpace;
 use super::wrist::{TipPose, Vector2, Wrist};
 use super::{Describe, Model, Outcome, Transition, Work};
 use crate::grid::StateGrid;
@@ -58,6 +59,8 @@ pub struct PegInHole {
     /// hold cap, for the timings table; integer sums, the same for any order.
     steps_taken: AtomicU64,
     hold_caps: AtomicU64,
+    /// Transitions that never came near the workpiece, by their inputs' bits.
+    free: FreeSpace,
 }
 
 fn tip(a: &[f64; 3]) -> TipPose {
@@ -96,6 +99,7 @@ impl PegInHole {
             start: PegState { peg: [0.0; 3], hand: [0.0; 3], wrench: [0.0; 3], physics_steps: 0, hold_capped: false },
             steps_taken: AtomicU64::new(0),
             hold_caps: AtomicU64::new(0),
+            free: FreeSpace::new(p.length_unit_m),
         };
         model.start = model.hang(0.0, p.start_hand_m_m_rad);
         model
@@ -122,7 +126,11 @@ impl PegInHole {
 
     /// The peg's outline (four corners, counter-clockwise from bottom left) in state `x`.
     pub fn peg_outline(&self, x: &PegState) -> [[f64; 2]; 4] {
-        let tip = tip(&x.peg);
+        self.outline_at(&tip(&x.peg))
+    }
+
+    /// The peg's outline with its tip at `tip`.
+    fn outline_at(&self, tip: &TipPose) -> [[f64; 2]; 4] {
         let (half, l) = (self.p.peg_width_m / 2.0, self.p.peg_length_m);
         let (s, c) = (tip.angle.sin(), tip.angle.cos());
         // Body frame: u across the peg, v up its axis.
@@ -175,14 +183,21 @@ impl PegInHole {
         world.step();
     }
 
-    /// Holds `hand` until the peg is at rest by our rule, or the hold cap; returns (steps, capped).
-    fn hold(&self, world: &mut PhysicsWorld, handle: RigidBodyHandle, hand: &TipPose, max_steps: u32) -> (u32, bool) {
+    /// Whether the peg, tip at `peg`, is clear of the workpiece for every θ (see [`FreeSpace`]).
+    fn clear_at(&self, peg: &TipPose) -> bool {
+        self.free.is_clear(&self.outline_at(peg))
+    }
+
+    /// Holds `hand` until the peg is at rest by our rule, or the hold cap; returns (steps,
+    /// capped), and clears `clear` unless the peg stays clear of the workpiece at every step.
+    fn hold(&self, world: &mut PhysicsWorld, handle: RigidBodyHandle, hand: &TipPose, max_steps: u32, clear: &mut bool) -> (u32, bool) {
         let dt = self.p.dt_s;
         let mut previous = self.tip_of(world, handle);
         let mut still = 0;
         for step in 1..=max_steps {
             self.step_once(world, handle, hand, [0.0; 3]);
             let now = self.tip_of(world, handle);
+            *clear = *clear && self.clear_at(&now);
             let linear = ((now.x - previous.x).powi(2) + (now.y - previous.y).powi(2)).sqrt() / dt;
             let angular = (now.angle - previous.angle).abs() / dt;
             still = if linear < self.p.rest_linear_m_per_s && angular < self.p.rest_angular_rad_per_s { still + 1 } else { 0 };
@@ -253,23 +268,41 @@ impl PegInHole {
         }
     }
 
-    /// One transition without the outcome bookkeeping: the state at rest after `action`.
+    /// One transition without the outcome bookkeeping: the state at rest after `action`. A
+    /// transition that stays clear of the workpiece is computed once and remembered
+    /// ([`FreeSpace`]); the result is the same bits either way.
     pub fn settle(&self, theta: f64, x: &PegState, action: u32) -> PegState {
+        let key = FreeSpace::key(x, action);
+        if let Some(next) = self.free.get(&key) {
+            return next;
+        }
+        let (next, clear) = self.settle_fresh(theta, x, action);
+        if clear {
+            self.free.insert(key, &next);
+        }
+        next
+    }
+
+    /// One transition by the physics, never from the memo, and whether the peg stayed clear of
+    /// the workpiece for every θ at every physics step.
+    pub fn settle_fresh(&self, theta: f64, x: &PegState, action: u32) -> (PegState, bool) {
         let from = x.hand;
         let to = self.target(from, action);
         let (mut world, handle) = self.build(theta, &tip(&x.peg));
+        let mut clear = self.clear_at(&tip(&x.peg));
         let ramp_steps = (self.p.ramp_s / self.p.dt_s).round().max(1.0) as u32;
         let rate = [0, 1, 2].map(|i| (to[i] - from[i]) / (f64::from(ramp_steps) * self.p.dt_s));
         for k in 1..=ramp_steps {
             let f = f64::from(k) / f64::from(ramp_steps);
             let hand = [0, 1, 2].map(|i| from[i] + (to[i] - from[i]) * f);
             self.step_once(&mut world, handle, &tip(&hand), rate);
+            clear = clear && self.clear_at(&self.tip_of(&world, handle));
         }
         let cap = (self.p.hold_cap_s / self.p.dt_s).round() as u32;
-        let (held, capped) = self.hold(&mut world, handle, &tip(&to), cap);
+        let (held, capped) = self.hold(&mut world, handle, &tip(&to), cap, &mut clear);
         self.steps_taken.fetch_add(u64::from(ramp_steps + held), Ordering::Relaxed);
         self.hold_caps.fetch_add(u64::from(capped), Ordering::Relaxed);
-        self.state_at_rest(&world, handle, to, ramp_steps + held, capped)
+        (self.state_at_rest(&world, handle, to, ramp_steps + held, capped), clear)
     }
 }
 
@@ -374,6 +407,10 @@ impl Model for PegInHole {
     }
 
     fn work(&self) -> Work {
-        Work { physics_steps: self.steps_taken.load(Ordering::Relaxed), hold_caps: self.hold_caps.load(Ordering::Relaxed) }
+        Work {
+            physics_steps: self.steps_taken.load(Ordering::Relaxed),
+            hold_caps: self.hold_caps.load(Ordering::Relaxed),
+            remembered: self.free.hits(),
+        }
     }
 }

@@ -8,7 +8,7 @@
 mod stages;
 mod timing;
 
-pub use timing::{StageTiming, process_cpu_seconds};
+pub use timing::{StageTiming, peak_memory_bytes, process_cpu_seconds};
 
 use crate::codec;
 use crate::eval::EvalOutput;

@@ -15,6 +15,8 @@ pub struct StageTiming {
     pub physics_steps: u64,
     /// Transitions of the stage that hit the model's hold cap.
     pub hold_caps: u64,
+    /// Transitions of the stage the model answered from memory (free-space peg transitions).
+    pub remembered: u64,
     /// CPU time of the whole process during the stage (all threads).
     pub cpu_s: f64,
 }
@@ -28,6 +30,13 @@ pub fn process_cpu_seconds() -> f64 {
     let ticks = |i: usize| fields.get(i).and_then(|f| f.parse::<f64>().ok()).unwrap_or(0.0);
     // fields[0] is field 3 (state); utime is field 14 → index 11, stime 15 → 12. 100 ticks/s on Linux.
     (ticks(11) + ticks(12)) / 100.0
+}
+
+/// The process's peak resident memory so far in bytes (`VmHWM`, from /proc); 0 where unavailable.
+pub fn peak_memory_bytes() -> u64 {
+    let Ok(status) = std::fs::read_to_string("/proc/self/status") else { return 0 };
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"));
+    line.and_then(|l| l.split_whitespace().nth(1)).and_then(|kb| kb.parse::<u64>().ok()).map_or(0, |kb| kb * 1024)
 }
 
 /// A stage's stopwatch: wall time, CPU time and the model's work counters at its start.
@@ -51,6 +60,7 @@ impl Clock {
             transitions,
             physics_steps: work.physics_steps - self.work.physics_steps,
             hold_caps: work.hold_caps - self.work.hold_caps,
+            remembered: work.remembered - self.work.remembered,
             cpu_s: process_cpu_seconds() - self.cpu_s,
         }
     }

@@ -31,11 +31,11 @@ pub fn table_rows(out: &RunOutput) -> Vec<TableRow> {
 }
 
 /// `digests.json`, `table1.md` and `timings.md` for a finished run.
-pub fn write_run_dir(dir: &Path, scenario: &Scenario, out: &RunOutput, threads: usize) -> Result<()> {
+pub fn write_run_dir(dir: &Path, scenario: &Scenario, out: &RunOutput, threads: usize, peak_memory_bytes: u64) -> Result<()> {
     let digests = serde_json::to_string_pretty(&out.digests).expect("digests serialise") + "\n";
     write_atomic(&dir.join("digests.json"), &digests)?;
     write_atomic(&dir.join("table1.md"), &table1(scenario, &table_rows(out)))?;
-    write_atomic(&dir.join("timings.md"), &timings_md(&out.timings, threads))?;
+    write_atomic(&dir.join("timings.md"), &timings_md(&out.timings, threads, peak_memory_bytes))?;
     if out.evals.iter().any(|e| e.tally.bins.len() > 1) {
         let series = figure2_series(scenario, out.evals.iter().map(|e| (e.row.as_str(), &e.tally)));
         write_atomic(&dir.join("figure2.svg"), &figure2_svg(&series, scenario.evaluation.step_cap))?;

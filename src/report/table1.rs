@@ -104,19 +104,23 @@ pub fn table1(scenario: &Scenario, rows: &[TableRow]) -> String {
     md
 }
 
-/// Wall and CPU time, transitions, transitions/s, physics steps per transition and hold-cap
-/// hits per stage.
-pub fn timings_md(timings: &[StageTiming], threads: usize) -> String {
+/// Wall and CPU time, CPU use (CPU s / (wall s × threads)), transitions, transitions/s,
+/// physics steps per simulated transition, transitions answered from memory and hold-cap hits
+/// per stage, and the process's peak memory.
+pub fn timings_md(timings: &[StageTiming], threads: usize, peak_memory_bytes: u64) -> String {
     let mut md = format!(
-        "Threads: {threads}\n\n| stage | wall s | CPU s | transitions | transitions/s (wall) | physics steps / transition | hold caps |\n| --- | ---: | ---: | ---: | ---: | ---: | ---: |\n"
+        "Threads: {threads}. Peak memory: {:.0} MB.\n\n| stage | wall s | CPU s | CPU use % | transitions | transitions/s (wall) | remembered | physics steps / simulated transition | hold caps |\n| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |\n",
+        peak_memory_bytes as f64 / 1e6
     );
     for t in timings {
         let rate = if t.wall_s > 0.0 { t.transitions as f64 / t.wall_s } else { 0.0 };
-        let steps = if t.transitions > 0 { t.physics_steps as f64 / t.transitions as f64 } else { 0.0 };
+        let simulated = t.transitions.saturating_sub(t.remembered);
+        let steps = if simulated > 0 { t.physics_steps as f64 / simulated as f64 } else { 0.0 };
+        let busy = if t.wall_s > 0.0 { 100.0 * t.cpu_s / (t.wall_s * threads as f64) } else { 0.0 };
         let _ = writeln!(
             md,
-            "| {} | {:.3} | {:.2} | {} | {:.0} | {:.1} | {} |",
-            t.stage, t.wall_s, t.cpu_s, t.transitions, rate, steps, t.hold_caps
+            "| {} | {:.3} | {:.2} | {:.0} | {} | {:.0} | {} | {:.1} | {} |",
+            t.stage, t.wall_s, t.cpu_s, busy, t.transitions, rate, t.remembered, steps, t.hold_caps
         );
     }
     md

@@ -116,6 +116,53 @@ fn logged_transitions_rerun_bit_identical_and_the_trajectory_digest_is_pinned() 
     assert_eq!(digest, PINNED_WALK_DIGEST, "the physics moved: a rapier, parry or model change must be deliberate");
 }
 
+/// The free-space memo's premise, against fresh physics: a transition the model calls clear of
+/// the workpiece gives the same bits for every θ of the grid, and a remembered result is exactly
+/// the fresh one. States: s0, everything one and two steps from it (at θ = 0), and a random walk.
+#[test]
+fn transitions_clear_of_the_workpiece_are_the_same_bits_for_every_theta_and_remembered_exactly() {
+    let m = model();
+    let start = s0(&m);
+    let actions = 0..m.actions().len() as u32;
+    let one: Vec<PegState> = actions.clone().map(|a| m.settle_fresh(0.0, &start, a).0).collect();
+    let two: Vec<PegState> = one.iter().flat_map(|x| actions.clone().map(|a| m.settle_fresh(0.0, x, a).0)).collect();
+    let walk: Vec<PegState> = random_transitions(&m, 40).into_iter().map(|w| w.1).collect();
+    let states: Vec<&PegState> = std::iter::once(&start).chain(&one).chain(&two).chain(&walk).collect();
+    let (mut clear, mut tried) = (0, 0);
+    for x in &states {
+        for a in actions.clone() {
+            tried += 1;
+            let (reference, is_clear) = m.settle_fresh(0.0, x, a);
+            if !is_clear {
+                continue;
+            }
+            clear += 1;
+            for theta in theta_grid() {
+                let (fresh, still_clear) = m.settle_fresh(theta, x, a);
+                assert!(still_clear, "clearance may not depend on θ: θ = {theta}, action {a}, from {x:?}");
+                assert_eq!(
+                    (bits(&fresh), fresh.physics_steps, fresh.hold_capped),
+                    (bits(&reference), reference.physics_steps, reference.hold_capped),
+                    "θ = {theta}, action {a}, from {x:?}"
+                );
+            }
+        }
+    }
+    eprintln!("{clear} of {tried} transitions clear of the workpiece; each the same bits for {} θ", theta_grid().len());
+    // Not vacuous: from s0 every action but `down` stays clear (the hand starts 1.5 mm up).
+    let from_start: Vec<bool> = actions.clone().map(|a| m.settle_fresh(0.0, &start, a).1).collect();
+    assert_eq!(from_start, [true, false, true, true, true, true]);
+    assert!(clear > 20, "{clear} clear transitions");
+    // Through the memo: the first call simulates and remembers, the second (at another θ)
+    // answers from memory with the fresh bits of that θ.
+    let fresh_model = model();
+    let first = fresh_model.settle(0.0015, &one[0], 0);
+    let second = fresh_model.settle(-0.0015, &one[0], 0);
+    assert_eq!(fresh_model.work().remembered, 1);
+    assert_eq!(bits(&second), bits(&m.settle_fresh(-0.0015, &one[0], 0).0));
+    assert_eq!(bits(&first), bits(&second));
+}
+
 const PINNED_WALK_DIGEST: &str = "b09b38a648eff986d19bf15c635f5f3e1dd989145cdd3c343883cabea2d1d6cc";
 
 fn near_edge(m: &PegInHole, x: &PegState) -> bool {
