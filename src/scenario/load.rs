@@ -115,14 +115,22 @@ fn finite_numbers(value: &Value, path: &mut Vec<String>) -> Result<(), Invalid> 
     }
 }
 
-/// Points a failure in an overridden field at the profile line that set it.
+/// Points a failure in an overridden field at the profile line that set it. A failure in a
+/// tagged table (`model`, a prior, a leaf, a method) whose `kind` a profile changed is the
+/// profile's too: the base's keys were right for the base's kind, so it points at the `kind`
+/// line of the profile.
 fn relocate(bad: Invalid, overridden: &[Vec<String>]) -> Invalid {
-    match overridden.iter().find(|o| bad.path.starts_with(&o[2..])) {
-        Some(o) => {
-            let mut path = o[..2].to_vec();
-            path.extend_from_slice(&bad.path);
-            Invalid { path, ..bad }
-        }
+    if let Some(o) = overridden.iter().find(|o| bad.path.starts_with(&o[2..])) {
+        let mut path = o[..2].to_vec();
+        path.extend_from_slice(&bad.path);
+        return Invalid { path, ..bad };
+    }
+    let retagged = overridden
+        .iter()
+        .filter(|o| o.len() > 2 && o.last().is_some_and(|k| k == "kind") && bad.path.starts_with(&o[2..o.len() - 1]))
+        .max_by_key(|o| o.len());
+    match retagged {
+        Some(o) => Invalid { path: o.clone(), ..bad },
         None => bad,
     }
 }

@@ -193,3 +193,19 @@ fn a_peg_grid_whose_state_count_overflows_u32_is_refused() {
     assert!(err.contains("field `state_grid.axes`") && err.contains("discrete states (the product of bins per axis)"), "{err}");
     assert!(err.contains("found 7086912308850"), "the count is computed in u64: {err}");
 }
+
+#[test]
+fn a_profile_that_changes_a_kind_is_blamed_on_the_profile_line() {
+    // The base table is valid for its own kind; the profile's new `kind` is what does not fit it.
+    let text = std::fs::read_to_string(root().join("scenarios/tiger.toml")).unwrap();
+    let line = text.lines().position(|l| l == "[profiles.ci]").expect("tiger has a ci profile") as u32 + 2;
+    for (label, set, field, says) in [
+        ("model", "model.kind = \"chain\"", "profiles.ci.model.kind", "found unknown field `listen_accuracy`"),
+        ("prior", "theta.prior.kind = \"uniform\"", "profiles.ci.theta.prior.kind", "found unknown field `points`"),
+        ("leaf", "trees.tree-d3.leaf.kind = \"rollout\"", "profiles.ci.trees.tree-d3.leaf.kind", "the required key `policy`"),
+    ] {
+        let edited = text.replacen("[profiles.ci]\n", &format!("[profiles.ci]\n{set}\n"), 1);
+        let e = refused(&format!("kind-{label}"), "check", edited.as_bytes());
+        assert_names(&e, line, field, says);
+    }
+}
