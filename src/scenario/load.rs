@@ -22,9 +22,9 @@ pub fn read_text(path: &Path) -> Result<String> {
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
     String::from_utf8(bytes).map_err(|e| {
         let at = e.utf8_error().valid_up_to();
-        let valid = &e.as_bytes()[..at];
-        let line = valid.iter().filter(|b| **b == b'\n').count() as u32 + 1;
-        let column = (at - valid.iter().rposition(|b| *b == b'\n').map_or(0, |i| i + 1)) as u32 + 1;
+        // Columns count characters, as in every other scenario error.
+        let valid = std::str::from_utf8(&e.as_bytes()[..at]).expect("UTF-8 up to `valid_up_to`");
+        let (line, column) = super::locate::line_column(valid, at);
         Error::Scenario {
             file: path.display().to_string(),
             line,

@@ -158,6 +158,17 @@ fn bytes_that_are_not_utf8_are_located() {
 }
 
 #[test]
+fn a_bad_byte_after_wide_characters_is_at_its_character_column() {
+    // `name = "θθ` is 10 characters but 12 bytes: the column counts characters, as SpanIndex does.
+    let mut bytes = std::fs::read(root().join("scenarios/tiger.toml")).unwrap();
+    let at = bytes.windows(14).position(|w| w == b"name = \"tiger\"").unwrap();
+    bytes.splice(at + 8..at + 13, "θθ".bytes().chain([0xff]));
+    let err = refused("utf8-wide", "check", &bytes);
+    assert_names(&err, 5, "(document)", &format!("byte 0xff at offset {}", at + 12));
+    assert!(err.contains(".toml:5:11:"), "column 11, after 10 characters: {err}");
+}
+
+#[test]
 fn an_exact_domain_takes_theta_as_a_label_not_a_number_to_round() {
     let e = check_broken("tiger03", "points = [0.0, 1.0]", "points = [0.3, 1.0]");
     assert_names(&e, 19, "theta.prior.points.0", "points at 0 (tiger left) or 1 (tiger right)");
