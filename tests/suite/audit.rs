@@ -1,25 +1,14 @@
 //! replay, spot checks and diff on real run files.
 
-use super::common::{root, tenon_bin};
+use super::common::{root, run_ci, tenon};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::process::Command;
 use tenon::log::{Item, scan};
-
-fn tenon(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(tenon_bin()).args(args).output().unwrap();
-    (out.status.code().unwrap_or(-1), String::from_utf8(out.stdout).unwrap(), String::from_utf8(out.stderr).unwrap())
-}
 
 fn temp(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("tenon-audit-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     dir
-}
-
-fn run(scenario: &Path, out: &Path, log: &str) {
-    let (code, _, err) = tenon(&["run", scenario.to_str().unwrap(), "--profile", "ci", "--log", log, "--out", out.to_str().unwrap()]);
-    assert_eq!(code, 0, "{err}");
 }
 
 /// How [`rewrite`] changes a run file on the way: channel topics, message texts (by file
@@ -77,7 +66,7 @@ fn tamper(input: &Path, output: &Path, target: usize, edit: impl Fn(&str) -> Str
 #[test]
 fn replay_is_bit_exact_and_names_the_first_divergent_record() {
     let dir = temp("replay");
-    run(&root().join("scenarios/chain.toml"), &dir, "episodes");
+    run_ci(&root().join("scenarios/chain.toml"), &dir, "episodes");
     let file = dir.join("run.mcap");
     let (code, out, err) = tenon(&["replay", file.to_str().unwrap()]);
     assert_eq!(code, 0, "{out}{err}");
@@ -116,7 +105,7 @@ fn replay_is_bit_exact_and_names_the_first_divergent_record() {
 #[test]
 fn spot_checks_re_simulate_peg_transitions_from_their_logged_inputs() {
     let dir = temp("spot");
-    run(&root().join("scenarios/peg_in_hole.toml"), &dir, "full");
+    run_ci(&root().join("scenarios/peg_in_hole.toml"), &dir, "full");
     let file = dir.join("run.mcap");
     let (code, out, err) = tenon(&["replay", file.to_str().unwrap(), "--spot", "100"]);
     assert_eq!(code, 0, "{out}{err}");
@@ -141,8 +130,8 @@ fn spot_checks_re_simulate_peg_transitions_from_their_logged_inputs() {
 fn diff_says_identical_or_what_moved() {
     let dir = temp("diff");
     let tiger = root().join("scenarios/tiger.toml");
-    run(&tiger, &dir.join("a"), "episodes");
-    run(&tiger, &dir.join("b"), "episodes");
+    run_ci(&tiger, &dir.join("a"), "episodes");
+    run_ci(&tiger, &dir.join("b"), "episodes");
     let (a, b) = (dir.join("a"), dir.join("b"));
     let (code, out, _) = tenon(&["diff", a.to_str().unwrap(), b.to_str().unwrap()]);
     assert_eq!((code, out.as_str()), (0, "identical: same scenario, same digest for every stage, same records\n"));
@@ -151,7 +140,7 @@ fn diff_says_identical_or_what_moved() {
     let text = std::fs::read_to_string(&tiger).unwrap().replace("trees.tree-d3.simulations = 100000", "trees.tree-d3.simulations = 60000");
     let more = dir.join("more.toml");
     std::fs::write(&more, text).unwrap();
-    run(&more, &dir.join("c"), "episodes");
+    run_ci(&more, &dir.join("c"), "episodes");
     let (code, out, _) = tenon(&["diff", a.to_str().unwrap(), dir.join("c").to_str().unwrap(), "--format", "json"]);
     assert_eq!(code, 0);
     let d: serde_json::Value = serde_json::from_str(&out).unwrap();
@@ -176,7 +165,7 @@ fn reuse_runs_only_trees_and_evaluation_with_the_digests_of_a_full_run() {
     let dir = temp("reuse");
     let tiger = root().join("scenarios/tiger.toml");
     let (a, b, c, d) = (dir.join("a"), dir.join("b"), dir.join("c"), dir.join("d"));
-    run(&tiger, &a, "episodes");
+    run_ci(&tiger, &a, "episodes");
     let digests = |run: &Path| std::fs::read_to_string(run.join("digests.json")).unwrap();
 
     // Same scenario on a's policies and J tables: record for record the same run.
@@ -196,7 +185,7 @@ fn reuse_runs_only_trees_and_evaluation_with_the_digests_of_a_full_run() {
     let text = std::fs::read_to_string(&tiger).unwrap();
     let fewer = dir.join("fewer.toml");
     std::fs::write(&fewer, text.replace("trees.tree-d3.simulations = 100000", "trees.tree-d3.simulations = 30000")).unwrap();
-    run(&fewer, &c, "summary");
+    run_ci(&fewer, &c, "summary");
     let (code, _, err) = tenon(&[
         "run",
         fewer.to_str().unwrap(),
@@ -231,7 +220,7 @@ fn reuse_runs_only_trees_and_evaluation_with_the_digests_of_a_full_run() {
 #[test]
 fn node_records_that_do_not_fit_are_located_errors_not_panics() {
     let dir = temp("nodes");
-    run(&root().join("scenarios/tiger.toml"), &dir, "summary");
+    run_ci(&root().join("scenarios/tiger.toml"), &dir, "summary");
     let file = dir.join("run.mcap");
     let log = tenon::log::read_run(&file).unwrap();
     let topic = tenon::record::Topic::node("tree-d3");
@@ -274,7 +263,7 @@ fn as_format_1(input: &Path, output: &Path, replanners: &[&str]) {
 #[test]
 fn a_format_1_log_still_reads_and_replays_bit_exact() {
     let dir = temp("format1");
-    run(&root().join("scenarios/tiger.toml"), &dir, "episodes");
+    run_ci(&root().join("scenarios/tiger.toml"), &dir, "episodes");
     let old = dir.join("old.mcap");
     as_format_1(&dir.join("run.mcap"), &old, &["replan-M"]);
     let raw = std::fs::read(&old).unwrap();
@@ -291,7 +280,7 @@ fn a_format_1_log_still_reads_and_replays_bit_exact() {
 fn a_refused_run_leaves_the_earlier_run_alone() {
     let dir = temp("keep");
     let tiger = root().join("scenarios/tiger.toml");
-    run(&tiger, &dir, "summary");
+    run_ci(&tiger, &dir, "summary");
     let digests = std::fs::read(dir.join("digests.json")).unwrap();
     let out = dir.to_str().unwrap();
     // A bad thread count is refused before --force clears anything...

@@ -1,14 +1,8 @@
 //! The commands at the process boundary: check, run, tree, report, and the run file they share.
 
-use super::common::{root, tenon_bin};
+use super::common::{root, tenon};
 use serde_json::Value;
 use std::path::PathBuf;
-use std::process::Command;
-
-fn tenon(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(tenon_bin()).args(args).output().unwrap();
-    (out.status.code().unwrap_or(-1), String::from_utf8(out.stdout).unwrap(), String::from_utf8(out.stderr).unwrap())
-}
 
 /// One logged tiger run shared by the tests below.
 fn tiger_run() -> PathBuf {

@@ -3,11 +3,10 @@
 //! `RunFile` error naming the file and a byte offset inside it — never a panic, never a
 //! silently different log.
 
-use super::common::{root, tenon_bin};
+use super::common::{root, run_ci, tenon};
 use std::collections::BTreeMap;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::Path;
-use std::process::Command;
 use tenon::Error;
 use tenon::log::{Logged, read_run_bytes};
 
@@ -17,12 +16,7 @@ const PER_KIND: u64 = 200;
 /// A small real run file (tiger, `ci`, summary level: chunks, metadata, summary section).
 fn original(dir: &Path) -> Vec<u8> {
     let out = dir.join("run");
-    let scenario = root().join("scenarios/tiger.toml");
-    let status = Command::new(tenon_bin())
-        .args(["run", scenario.to_str().unwrap(), "--profile", "ci", "--log", "summary", "--out", out.to_str().unwrap()])
-        .output()
-        .unwrap();
-    assert!(status.status.success());
+    run_ci(&root().join("scenarios/tiger.toml"), &out, "summary");
     std::fs::read(out.join("run.mcap")).unwrap()
 }
 
@@ -111,11 +105,6 @@ fn corrupted_run_files_give_located_errors_and_never_panic() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-fn tenon(args: &[&str]) -> (i32, String) {
-    let out = Command::new(tenon_bin()).args(args).output().unwrap();
-    (out.status.code().unwrap_or(-1), String::from_utf8(out.stderr).unwrap())
-}
-
 /// Writes an MCAP file with the mcap crate directly: `metadata` = None for a foreign file.
 fn foreign(path: &Path, library: &str, metadata: Option<BTreeMap<String, String>>) {
     let file = std::io::BufWriter::new(std::fs::File::create(path).unwrap());
@@ -137,20 +126,20 @@ fn the_cli_names_file_offset_and_expectation_and_exits_2() {
 
     let cut = dir.join("cut.mcap");
     std::fs::write(&cut, &bytes[..bytes.len() * 2 / 3]).unwrap();
-    let (code, err) = tenon(&["report", cut.to_str().unwrap()]);
+    let (code, _, err) = tenon(&["report", cut.to_str().unwrap()]);
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("cut.mcap: at byte") && err.contains("tenon recover"), "{err}");
     // `tenon tree` reads partial files on purpose (a killed run's trees), and says so.
-    let (code, err) = tenon(&["tree", cut.to_str().unwrap()]);
+    let (code, _, err) = tenon(&["tree", cut.to_str().unwrap()]);
     assert_eq!(code, 0, "{err}");
     assert!(err.contains("cut.mcap is partial (it stops at byte"), "{err}");
     // A cut run.mcap (not only a `.part`) replays as verified-but-incomplete, exit 4, and so does
     // the file `tenon recover` makes of it: missing records are not a divergence.
     let recovered = dir.join("recovered-cut.mcap");
-    let (code, err) = tenon(&["recover", cut.to_str().unwrap(), "-o", recovered.to_str().unwrap()]);
+    let (code, _, err) = tenon(&["recover", cut.to_str().unwrap(), "-o", recovered.to_str().unwrap()]);
     assert_eq!(code, 0, "{err}");
     for file in [&cut, &recovered] {
-        let (code, err) = tenon(&["replay", file.to_str().unwrap()]);
+        let (code, _, err) = tenon(&["replay", file.to_str().unwrap()]);
         assert_eq!(code, 4, "{}: {err}", file.display());
         assert!(err.contains("verified, but incomplete"), "{err}");
     }
@@ -159,7 +148,7 @@ fn the_cli_names_file_offset_and_expectation_and_exits_2() {
     let mut b = bytes.clone();
     b[1] = b'X';
     std::fs::write(&magic, &b).unwrap();
-    let (code, err) = tenon(&["report", magic.to_str().unwrap()]);
+    let (code, _, err) = tenon(&["report", magic.to_str().unwrap()]);
     assert_eq!(
         (code, err.trim()),
         (
@@ -174,26 +163,26 @@ fn the_cli_names_file_offset_and_expectation_and_exits_2() {
     let mid = b.len() / 2;
     b[mid] ^= 0x10;
     std::fs::write(&flipped, &b).unwrap();
-    let (code, err) = tenon(&["tree", flipped.to_str().unwrap()]);
+    let (code, _, err) = tenon(&["tree", flipped.to_str().unwrap()]);
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("CRC"), "{err}");
 
     let other = dir.join("other.mcap");
     foreign(&other, "some-robot-logger 2.0", None);
-    let (code, err) = tenon(&["tree", other.to_str().unwrap()]);
+    let (code, _, err) = tenon(&["tree", other.to_str().unwrap()]);
     assert_eq!(code, 2);
     assert!(err.contains("written by `some-robot-logger 2.0` (not a tenon run)"), "{err}");
 
     let newer = dir.join("newer.mcap");
     let fields = BTreeMap::from([("format_version".to_string(), "99".to_string())]);
     foreign(&newer, "tenon 9.0.0", Some(fields));
-    let (code, err) = tenon(&["tree", newer.to_str().unwrap()]);
+    let (code, _, err) = tenon(&["tree", newer.to_str().unwrap()]);
     assert_eq!(code, 2);
     assert!(err.contains("format_version 99: written by a newer tenon"), "{err}");
     // `tenon recover` refuses what every other command refuses: a foreign or a newer file.
     for (file, says) in [(&other, "not a tenon run"), (&newer, "written by a newer tenon")] {
         let saved = dir.join("recovered.mcap");
-        let (code, err) = tenon(&["recover", file.to_str().unwrap(), "-o", saved.to_str().unwrap()]);
+        let (code, _, err) = tenon(&["recover", file.to_str().unwrap(), "-o", saved.to_str().unwrap()]);
         assert_eq!(code, 2, "{err}");
         assert!(err.contains(says) && !saved.exists(), "{err}");
     }
