@@ -212,8 +212,11 @@ fn check_version(path: &Path, offset: u64, fields: &BTreeMap<String, String>) ->
 impl RunLog {
     /// The resolved scenario the run was made from.
     pub fn scenario(&self) -> Result<crate::Scenario> {
-        let text = self.metadata.get("scenario_toml").ok_or_else(|| Error::Usage("the run has no scenario_toml metadata".into()))?;
-        crate::load_scenario_str(text, "run metadata scenario_toml", None)
+        let text = self
+            .metadata
+            .get("scenario_toml")
+            .ok_or_else(|| Error::Usage(format!("{}: the run has no scenario_toml metadata", self.file)))?;
+        crate::load_scenario_str(text, &format!("{}: metadata scenario_toml", self.file), None)
     }
 
     /// The records of `topic`, at least one of them.

@@ -188,3 +188,27 @@ fn the_cli_names_file_offset_and_expectation_and_exits_2() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn a_damaged_logged_scenario_names_the_run_file() {
+    // A cut file has no data-section CRC yet, so a changed byte in its metadata reads; the
+    // scenario it no longer holds must still be an error that names the file.
+    let dir = std::env::temp_dir().join(format!("tenon-badmeta-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let bytes = original(&dir);
+    let find = |what: &[u8]| bytes.windows(what.len()).position(|w| w == what).unwrap();
+    for (label, from, to, says) in [
+        ("key", &b"scenario_toml"[..], &b"scenario_tomX"[..], "the run has no scenario_toml metadata".to_string()),
+        ("text", b"name = \"tiger\"", b"name : \"tiger\"", "metadata scenario_toml:1:".to_string()),
+    ] {
+        let mut cut = bytes[..bytes.len() / 2].to_vec();
+        let at = find(from);
+        cut[at..at + to.len()].copy_from_slice(to);
+        let file = dir.join(format!("{label}.mcap"));
+        std::fs::write(&file, &cut).unwrap();
+        let (code, _, err) = tenon(&["tree", file.to_str().unwrap()]);
+        assert_eq!(code, 2, "{label}: {err}");
+        assert!(err.contains(&format!("{}: {says}", file.display())), "{label}: {err}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
