@@ -289,6 +289,15 @@ fn check_peg(p: &crate::scenario::PegParams, scenario: &Scenario) -> Result<(), 
     if !(0.0..=1.0).contains(&p.train_start_probability) {
         return Err(Invalid::at("model.train_start_probability", "a probability in [0, 1]", p.train_start_probability.to_string()));
     }
+    // s0 hangs at θ = 0; transitions build the workpiece at every θ of the grid.
+    let edges = &scenario.theta.grid.edges;
+    if let Some(theta) = [0.0, edges[0], edges[edges.len() - 1]].into_iter().find(|t| !peg_in_hole::workpiece_buildable(p, *t)) {
+        return Err(Invalid::at(
+            "model",
+            "peg and workpiece sizes that make each piece of the workpiece a polygon with area",
+            format!("a piece with its corners on a line at θ = {theta}"),
+        ));
+    }
     match &scenario.state_grid {
         Some(grid) if grid.axes.len() == 6 => {
             // In u64: two 65,536-edge axes already overflow a u32 state count.

@@ -60,6 +60,33 @@ pub struct PegInHole {
     hold_caps: AtomicU64,
 }
 
+/// The workpiece outline for θ: (left block, right block, floor) polygons.
+fn workpiece(p: &PegParams, theta: f64) -> [Vec<[f64; 2]>; 3] {
+    let a = (p.peg_width_m + p.clearance_m) / 2.0;
+    let (h, b, ch, d) = (p.block_height_m, p.block_width_m, p.chamfer_m, p.hole_depth_m);
+    let right = vec![[theta + a, -h], [theta + a + b, -h], [theta + a + b, 0.0], [theta + a + ch, 0.0], [theta + a, -ch]];
+    let left = right.iter().rev().map(|[x, y]| [2.0 * theta - x, *y]).collect();
+    let floor = vec![[theta - a, -h], [theta + a, -h], [theta + a, -d], [theta - a, -d]];
+    [left, right, floor]
+}
+
+/// The workpiece's three colliders for θ, or `None` if a piece is no polygon with area (sizes
+/// so far apart in scale that rounding puts its corners on a line).
+fn workpiece_colliders(p: &PegParams, theta: f64) -> Option<Vec<ColliderBuilder>> {
+    workpiece(p, theta)
+        .iter()
+        .map(|outline| {
+            let points: Vec<Vector> = outline.iter().map(|[x, y]| Vector::new(*x, *y)).collect();
+            ColliderBuilder::convex_hull(&points).map(|c| c.friction(p.friction).restitution(0.0))
+        })
+        .collect()
+}
+
+/// Whether the workpiece can be built at θ; [`super::check`] asks before anything is simulated.
+pub fn workpiece_buildable(p: &PegParams, theta: f64) -> bool {
+    workpiece_colliders(p, theta).is_some()
+}
+
 fn tip(a: &[f64; 3]) -> TipPose {
     TipPose { x: a[0], y: a[1], angle: a[2] }
 }
@@ -111,13 +138,7 @@ impl PegInHole {
 
     /// The workpiece outline for θ: (left block, right block, floor) polygons, for drawings.
     pub fn workpiece(&self, theta: f64) -> [Vec<[f64; 2]>; 3] {
-        let p = &self.p;
-        let a = (p.peg_width_m + p.clearance_m) / 2.0;
-        let (h, b, ch, d) = (p.block_height_m, p.block_width_m, p.chamfer_m, p.hole_depth_m);
-        let right = vec![[theta + a, -h], [theta + a + b, -h], [theta + a + b, 0.0], [theta + a + ch, 0.0], [theta + a, -ch]];
-        let left = right.iter().rev().map(|[x, y]| [2.0 * theta - x, *y]).collect();
-        let floor = vec![[theta - a, -h], [theta + a, -h], [theta + a, -d], [theta - a, -d]];
-        [left, right, floor]
+        workpiece(&self.p, theta)
     }
 
     /// The peg's outline (four corners, counter-clockwise from bottom left) in state `x`.
@@ -138,10 +159,7 @@ impl PegInHole {
         world.gravity = Vector::new(0.0, -p.gravity_m_per_s2);
         world.integration_parameters = self.params;
         let fixed = world.insert_body(RigidBodyBuilder::fixed());
-        for outline in self.workpiece(theta) {
-            let points: Vec<Vector> = outline.iter().map(|[x, y]| Vector::new(*x, *y)).collect();
-            let collider =
-                ColliderBuilder::convex_hull(&points).expect("the workpiece pieces are convex").friction(p.friction).restitution(0.0);
+        for collider in workpiece_colliders(p, theta).expect("checked: the workpiece pieces are polygons") {
             world.insert_collider(collider, Some(fixed));
         }
         let centre = peg.along(p.peg_length_m / 2.0);

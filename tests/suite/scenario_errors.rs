@@ -126,6 +126,14 @@ fn a_hang_of_days_or_an_unstable_time_step_is_refused() {
 }
 
 #[test]
+fn a_workpiece_rounded_to_a_line_is_refused_not_a_panic() {
+    // A 5.6e14 m peg made the hole's floor a line: `tenon check` panicked building s0.
+    let e = check_broken_in("peg_in_hole", "wide", "peg_width_m = 0.010", "peg_width_m = 562949953421312.0");
+    assert_names(&e, 8, "model", "each piece of the workpiece a polygon with area");
+    assert!(e.contains("at θ = 0"), "{e}");
+}
+
+#[test]
 fn rest_steps_zero_is_named_as_rest_steps() {
     let text = std::fs::read_to_string(root().join("scenarios/peg_in_hole.toml")).unwrap();
     let line = text.lines().find(|l| l.starts_with("rest_steps")).expect("the peg scenario sets rest_steps").to_string();
