@@ -236,6 +236,12 @@ fn discrete_theta(scenario: &Scenario) -> Result<(), Invalid> {
     Ok(())
 }
 
+/// The shortest physics step of the peg model, in seconds (the shipped step is 1e-3 s).
+pub const PEG_MIN_DT_S: f64 = 1e-5;
+/// The most solver iterations per physics step (rapier's default is 4, the peg scenario's 2):
+/// each multiplies the cost of every step.
+pub const PEG_SOLVER_ITERATIONS: u32 = 32;
+
 /// The peg model's own checks: positive sizes, masses, stiffnesses and times; a six-axis grid.
 fn check_peg(p: &crate::scenario::PegParams, scenario: &Scenario) -> Result<(), Invalid> {
     // (field, value, whether 0 is allowed): sizes, masses, stiffnesses and times are positive;
@@ -277,6 +283,14 @@ fn check_peg(p: &crate::scenario::PegParams, scenario: &Scenario) -> Result<(), 
         if value > max {
             return Err(Invalid::at(&format!("model.{name}"), format!("at most {max} s"), value.to_string()));
         }
+    }
+    // ...and from below: a 10 s hang or hold stays within 1e6 steps (dt = 1e-9 s ran for days).
+    if p.dt_s < PEG_MIN_DT_S {
+        return Err(Invalid::at("model.dt_s", format!("at least {PEG_MIN_DT_S} s"), p.dt_s.to_string()));
+    }
+    if p.solver_iterations > PEG_SOLVER_ITERATIONS {
+        let expected = format!("a count from 1 to {PEG_SOLVER_ITERATIONS}");
+        return Err(Invalid::at("model.solver_iterations", expected, p.solver_iterations.to_string()));
     }
     if p.chamfer_m >= p.hole_depth_m || p.hole_depth_m >= p.block_height_m {
         return Err(Invalid::at("model.hole_depth_m", "chamfer < hole depth < block height", p.hole_depth_m.to_string()));

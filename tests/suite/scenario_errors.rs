@@ -117,12 +117,18 @@ fn not_a_number_anywhere_is_refused_where_it_stands() {
 }
 
 #[test]
-fn a_hang_of_days_or_an_unstable_time_step_is_refused() {
-    // `tenon check` builds s0 by hanging the peg: 1e9 s of physics ran for days.
-    let e = check_broken_in("peg_in_hole", "hang", "hang_s = 0.3", "hang_s = 1e9");
-    assert_names(&e, 45, "model.hang_s", "at most 10 s");
-    let e = check_broken_in("peg_in_hole", "dt", "dt_s = 0.001", "dt_s = 0.01");
-    assert_names(&e, 29, "model.dt_s", "at most 0.0015 s");
+fn peg_settings_that_run_for_days_or_diverge_are_refused() {
+    // `tenon check` builds s0 by hanging the peg: 1e9 s of physics ran for days, and so did a
+    // 0.3 s hang at dt = 1e-9 s (3e8 steps); 1e5 solver iterations made each step 5e4 times dearer.
+    for (label, from, to, line, field, says) in [
+        ("hang", "hang_s = 0.3", "hang_s = 1e9", 45, "model.hang_s", "at most 10 s"),
+        ("dt", "dt_s = 0.001", "dt_s = 0.01", 29, "model.dt_s", "at most 0.0015 s"),
+        ("dt-tiny", "dt_s = 0.001", "dt_s = 1e-9", 29, "model.dt_s", "at least 0.00001 s"),
+        ("solver", "solver_iterations = 2", "solver_iterations = 100000", 30, "model.solver_iterations", "a count from 1 to 32"),
+    ] {
+        let e = check_broken_in("peg_in_hole", label, from, to);
+        assert_names(&e, line, field, says);
+    }
 }
 
 #[test]
