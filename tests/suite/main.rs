@@ -9,5 +9,6 @@ mod determinism;
 mod exact;
 mod golden;
 mod peg;
+mod properties;
 mod scenario_errors;
 mod tidy;
