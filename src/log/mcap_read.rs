@@ -213,8 +213,11 @@ impl RunLog {
     /// The resolved scenario the run was made from, once the file's records are known to be in
     /// the order a run of it writes them ([`super::check_order`]).
     pub fn scenario(&self) -> Result<crate::Scenario> {
-        let text = self.metadata.get("scenario_toml").ok_or_else(|| Error::Usage("the run has no scenario_toml metadata".into()))?;
-        let scenario = crate::load_scenario_str(text, "run metadata scenario_toml", None)?;
+        let text = self
+            .metadata
+            .get("scenario_toml")
+            .ok_or_else(|| Error::Usage(format!("{}: the run has no scenario_toml metadata", self.file)))?;
+        let scenario = crate::load_scenario_str(text, &format!("{}: metadata scenario_toml", self.file), None)?;
         super::check_order(self, &scenario)?;
         Ok(scenario)
     }

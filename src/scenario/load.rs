@@ -22,9 +22,9 @@ pub fn read_text(path: &Path) -> Result<String> {
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
     String::from_utf8(bytes).map_err(|e| {
         let at = e.utf8_error().valid_up_to();
-        let valid = &e.as_bytes()[..at];
-        let line = valid.iter().filter(|b| **b == b'\n').count() as u32 + 1;
-        let column = (at - valid.iter().rposition(|b| *b == b'\n').map_or(0, |i| i + 1)) as u32 + 1;
+        // Columns count characters, as in every other scenario error.
+        let valid = std::str::from_utf8(&e.as_bytes()[..at]).expect("UTF-8 up to `valid_up_to`");
+        let (line, column) = super::locate::line_column(valid, at);
         Error::Scenario {
             file: path.display().to_string(),
             line,
@@ -115,14 +115,22 @@ fn finite_numbers(value: &Value, path: &mut Vec<String>) -> Result<(), Invalid> 
     }
 }
 
-/// Points a failure in an overridden field at the profile line that set it.
+/// Points a failure in an overridden field at the profile line that set it. A failure in a
+/// tagged table (`model`, a prior, a leaf, a method) whose `kind` a profile changed is the
+/// profile's too: the base's keys were right for the base's kind, so it points at the `kind`
+/// line of the profile.
 fn relocate(bad: Invalid, overridden: &[Vec<String>]) -> Invalid {
-    match overridden.iter().find(|o| bad.path.starts_with(&o[2..])) {
-        Some(o) => {
-            let mut path = o[..2].to_vec();
-            path.extend_from_slice(&bad.path);
-            Invalid { path, ..bad }
-        }
+    if let Some(o) = overridden.iter().find(|o| bad.path.starts_with(&o[2..])) {
+        let mut path = o[..2].to_vec();
+        path.extend_from_slice(&bad.path);
+        return Invalid { path, ..bad };
+    }
+    let retagged = overridden
+        .iter()
+        .filter(|o| o.len() > 2 && o.last().is_some_and(|k| k == "kind") && bad.path.starts_with(&o[2..o.len() - 1]))
+        .max_by_key(|o| o.len());
+    match retagged {
+        Some(o) => Invalid { path: o.clone(), ..bad },
         None => bad,
     }
 }

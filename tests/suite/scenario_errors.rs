@@ -117,12 +117,26 @@ fn not_a_number_anywhere_is_refused_where_it_stands() {
 }
 
 #[test]
-fn a_hang_of_days_or_an_unstable_time_step_is_refused() {
-    // `tenon check` builds s0 by hanging the peg: 1e9 s of physics ran for days.
-    let e = check_broken_in("peg_in_hole", "hang", "hang_s = 0.3", "hang_s = 1e9");
-    assert_names(&e, 45, "model.hang_s", "at most 10 s");
-    let e = check_broken_in("peg_in_hole", "dt", "dt_s = 0.001", "dt_s = 0.01");
-    assert_names(&e, 29, "model.dt_s", "at most 0.0015 s");
+fn peg_settings_that_run_for_days_or_diverge_are_refused() {
+    // `tenon check` builds s0 by hanging the peg: 1e9 s of physics ran for days, and so did a
+    // 0.3 s hang at dt = 1e-9 s (3e8 steps); 1e5 solver iterations made each step 5e4 times dearer.
+    for (label, from, to, line, field, says) in [
+        ("hang", "hang_s = 0.3", "hang_s = 1e9", 45, "model.hang_s", "at most 10 s"),
+        ("dt", "dt_s = 0.001", "dt_s = 0.01", 29, "model.dt_s", "at most 0.0015 s"),
+        ("dt-tiny", "dt_s = 0.001", "dt_s = 1e-9", 29, "model.dt_s", "at least 0.00001 s"),
+        ("solver", "solver_iterations = 2", "solver_iterations = 100000", 30, "model.solver_iterations", "a count from 1 to 32"),
+    ] {
+        let e = check_broken_in("peg_in_hole", label, from, to);
+        assert_names(&e, line, field, says);
+    }
+}
+
+#[test]
+fn a_workpiece_rounded_to_a_line_is_refused_not_a_panic() {
+    // A 5.6e14 m peg made the hole's floor a line: `tenon check` panicked building s0.
+    let e = check_broken_in("peg_in_hole", "wide", "peg_width_m = 0.010", "peg_width_m = 562949953421312.0");
+    assert_names(&e, 8, "model", "each piece of the workpiece a polygon with area");
+    assert!(e.contains("at θ = 0"), "{e}");
 }
 
 #[test]
@@ -155,6 +169,17 @@ fn bytes_that_are_not_utf8_are_located() {
         let err = refused("utf8", command, &bytes);
         assert_names(&err, 5, "(document)", &format!("byte 0xff at offset {}", at + 1));
     }
+}
+
+#[test]
+fn a_bad_byte_after_wide_characters_is_at_its_character_column() {
+    // `name = "θθ` is 10 characters but 12 bytes: the column counts characters, as SpanIndex does.
+    let mut bytes = std::fs::read(root().join("scenarios/tiger.toml")).unwrap();
+    let at = bytes.windows(14).position(|w| w == b"name = \"tiger\"").unwrap();
+    bytes.splice(at + 8..at + 13, "θθ".bytes().chain([0xff]));
+    let err = refused("utf8-wide", "check", &bytes);
+    assert_names(&err, 5, "(document)", &format!("byte 0xff at offset {}", at + 12));
+    assert!(err.contains(".toml:5:11:"), "column 11, after 10 characters: {err}");
 }
 
 #[test]
@@ -192,6 +217,22 @@ fn a_peg_grid_whose_state_count_overflows_u32_is_refused() {
     let err = refused("grid", "check", text.as_bytes());
     assert!(err.contains("field `state_grid.axes`") && err.contains("discrete states (the product of bins per axis)"), "{err}");
     assert!(err.contains("found 7086912308850"), "the count is computed in u64: {err}");
+}
+
+#[test]
+fn a_profile_that_changes_a_kind_is_blamed_on_the_profile_line() {
+    // The base table is valid for its own kind; the profile's new `kind` is what does not fit it.
+    let text = std::fs::read_to_string(root().join("scenarios/tiger.toml")).unwrap();
+    let line = text.lines().position(|l| l == "[profiles.ci]").expect("tiger has a ci profile") as u32 + 2;
+    for (label, set, field, says) in [
+        ("model", "model.kind = \"chain\"", "profiles.ci.model.kind", "found unknown field `listen_accuracy`"),
+        ("prior", "theta.prior.kind = \"uniform\"", "profiles.ci.theta.prior.kind", "found unknown field `points`"),
+        ("leaf", "trees.tree-d3.leaf.kind = \"rollout\"", "profiles.ci.trees.tree-d3.leaf.kind", "the required key `policy`"),
+    ] {
+        let edited = text.replacen("[profiles.ci]\n", &format!("[profiles.ci]\n{set}\n"), 1);
+        let e = refused(&format!("kind-{label}"), "check", edited.as_bytes());
+        assert_names(&e, line, field, says);
+    }
 }
 
 #[test]
