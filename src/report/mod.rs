@@ -16,7 +16,7 @@ mod tree_view;
 pub use figure1::{Panel, figure1_png, figure1_svg};
 pub use figure2::{PALETTE, Series, figure2_png, figure2_svg, parse_colour};
 pub use files::{figure2_series, table_rows, write_atomic, write_atomic_bytes, write_run_dir};
-pub use golden::{GOLDEN_ENV, check_golden, golden_summary};
+pub use golden::golden_summary;
 pub use run_dir::{LOCK_FILE, RUN_FILES, RunDir};
 pub use shape::shape_targets;
 pub use table1::{TableRow, learner_of, table1, timings_md};
