@@ -292,12 +292,11 @@ struct Side {
 fn side(model: &dyn Describe, log: &RunLog, scenario: &Scenario, name: &str) -> Result<Side> {
     let tree = log.tree(scenario, model.num_states(), name)?;
     let names = Names::of(scenario);
-    let resolved = names.tree_of(names.tree(name));
-    let leaf = match resolved.leaf {
+    let id = names.tree(name);
+    let leaf = match names.tree_of(id).leaf {
         Leaf::Bayes => {
-            let set: Vec<String> = resolved.set.iter().map(|p| names.policy_name(*p).to_string()).collect();
-            let tables = set.iter().map(|p| log.jtable(p)).collect::<Result<Vec<_>>>()?;
-            Some((tables, set))
+            let set = names.set_names(id);
+            Some((log.jtables(&set)?, set))
         }
         Leaf::Rollout { .. } => None,
     };

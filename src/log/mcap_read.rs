@@ -253,6 +253,11 @@ impl RunLog {
         crate::learn::JTable::from_rows(policy, &rows).map_err(|e| Error::Usage(format!("{}: {}: {e}", self.file, topic.path())))
     }
 
+    /// The J tables of `policies`, in that order.
+    pub fn jtables(&self, policies: &[String]) -> Result<Vec<crate::learn::JTable>> {
+        policies.iter().map(|p| self.jtable(p)).collect()
+    }
+
     /// The evaluation tally of `row`.
     pub fn tally(&self, row: &str) -> Result<crate::eval::Tally> {
         self.some_records(&Topic::tally(row)).map(|mut t| t.swap_remove(0))

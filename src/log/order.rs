@@ -7,9 +7,9 @@
 
 use super::mcap_read::{Logged, RunLog};
 use crate::error::{Error, Result};
-use crate::record::{DigestRecord, Kind, Stage};
+use crate::record::{Kind, Stage};
 use crate::scenario::{Names, Scenario};
-use std::collections::BTreeSet;
+use std::collections::{BTreeMap, BTreeSet};
 
 /// Where a record sits in a run: (stage rank, then a pair whose order depends on the stage).
 type Place = (usize, usize, usize);
@@ -20,12 +20,11 @@ const END: usize = Stage::ALL.len() + 1;
 /// Checks that `log`'s records come in the order a run of `scenario` writes them, each
 /// one-per-run record (policy, tally, digest) once.
 pub fn check_order(log: &RunLog, scenario: &Scenario) -> Result<()> {
-    let names = Names::of(scenario);
+    let units = Units::of(scenario);
     let mut last: Option<(Place, &Logged)> = None;
     let mut singletons: BTreeSet<Place> = BTreeSet::new();
     for m in &log.sequence {
-        let here =
-            place(m, scenario, &names).map_err(|found| out_of_place(log, m, "a record about a name of the run's scenario", found))?;
+        let here = place(m, &units).map_err(|found| out_of_place(log, m, "a record about a name of the run's scenario", found))?;
         if let Some((before, previous)) = last
             && here < before
         {
@@ -44,27 +43,56 @@ fn out_of_place(log: &RunLog, m: &Logged, expected: &str, found: String) -> Erro
     Error::RunFile { file: log.file.clone(), offset: m.offset, expected: expected.to_string(), found }
 }
 
+/// Each stage's units in the order the stage writes them: learners, policies, J tables (the
+/// policies of some set), trees, evaluated rows.
+struct Units(BTreeMap<Stage, BTreeMap<String, usize>>);
+
+impl Units {
+    fn of(scenario: &Scenario) -> Units {
+        let names = Names::of(scenario);
+        let in_sets: Vec<String> = names.in_policy_sets().into_iter().map(|p| names.policy_name(p).to_string()).collect();
+        let stages: [(Stage, Vec<String>); 5] = [
+            (Stage::Learn, scenario.learners.keys().cloned().collect()),
+            (Stage::Policy, names.policies().map(|(_, p)| p.to_string()).collect()),
+            (Stage::Jtable, in_sets),
+            (Stage::Tree, names.trees().map(|(_, t)| t.name.clone()).collect()),
+            (Stage::Eval, scenario.evaluation.policies.clone()),
+        ];
+        Units(stages.into_iter().map(|(stage, units)| (stage, units.into_iter().enumerate().map(|(i, u)| (u, i)).collect())).collect())
+    }
+
+    /// The place of a record of `stage` about `unit`. Learners, policies and trees are written
+    /// unit by unit with all their digests after the last one; J tables and evaluation rows
+    /// each close with their own digest (a row with its tally first).
+    fn place(&self, stage: Stage, unit: &str, phase: Phase) -> Option<Place> {
+        let rank = 1 + Stage::ALL.iter().position(|s| *s == stage)?;
+        let index = *self.0.get(&stage)?.get(unit)?;
+        let phase = phase as usize;
+        Some(match stage {
+            Stage::Learn | Stage::Policy | Stage::Tree => (rank, phase, index),
+            Stage::Jtable | Stage::Eval => (rank, index, phase),
+        })
+    }
+}
+
 /// The place of one record, or what is wrong with its name.
-fn place(m: &Logged, scenario: &Scenario, names: &Names) -> std::result::Result<Place, String> {
+fn place(m: &Logged, units: &Units) -> std::result::Result<Place, String> {
     match m.topic.kind {
         Kind::RunSummary => Ok((END, 1, 0)),
-        Kind::Digest => {
-            let digest: DigestRecord =
-                serde_json::from_value(m.value.clone()).map_err(|e| format!("a digest record that does not parse: {e}"))?;
-            match digest.stage.as_str() {
-                "scenario" => Ok((0, 0, 0)),
-                "run" => Ok((END, 0, 0)),
-                name => {
-                    let stage = Stage::of_digest(name).ok_or_else(|| format!("a digest of `{name}`"))?;
-                    let unit = name.split_once('/').map_or("", |(_, unit)| unit);
-                    in_stage(stage, unit, Phase::Digest, scenario, names).ok_or_else(|| format!("a digest of `{name}`"))
-                }
+        Kind::Digest => match m.value.get("stage").and_then(|v| v.as_str()) {
+            None => Err("a digest record without its stage".to_string()),
+            Some("scenario") => Ok((0, 0, 0)),
+            Some("run") => Ok((END, 0, 0)),
+            Some(name) => {
+                let stage = Stage::of_digest(name).ok_or_else(|| format!("a digest of `{name}`"))?;
+                let unit = name.split_once('/').map_or("", |(_, unit)| unit);
+                units.place(stage, unit, Phase::Digest).ok_or_else(|| format!("a digest of `{name}`"))
             }
-        }
+        },
         _ => {
             let stage = m.topic.stage.ok_or_else(|| format!("{} without a stage", m.topic.path()))?;
             let phase = if m.topic.kind == Kind::Tally { Phase::Tally } else { Phase::Work };
-            in_stage(stage, &m.topic.name, phase, scenario, names).ok_or_else(|| format!("{} about `{}`", m.topic.path(), m.topic.name))
+            units.place(stage, &m.topic.name, phase).ok_or_else(|| format!("{} about `{}`", m.topic.path(), m.topic.name))
         }
     }
 }
@@ -77,19 +105,4 @@ enum Phase {
     /// An evaluation row's tally.
     Tally = 1,
     Digest = 2,
-}
-
-/// The place of a record of `stage` about `unit`. Learners, policies and trees are written unit
-/// by unit with all their digests after the last one; J tables and evaluation rows each close
-/// with their own digest (a row with its tally first).
-fn in_stage(stage: Stage, unit: &str, phase: Phase, scenario: &Scenario, names: &Names) -> Option<Place> {
-    let rank = 1 + Stage::ALL.iter().position(|s| *s == stage)?;
-    let phase = phase as usize;
-    match stage {
-        Stage::Learn => Some((rank, phase, scenario.learners.keys().position(|l| l == unit)?)),
-        Stage::Policy => Some((rank, phase, names.policies().position(|(_, p)| p == unit)?)),
-        Stage::Jtable => Some((rank, names.in_policy_sets().iter().position(|p| names.policy_name(*p) == unit)?, phase)),
-        Stage::Tree => Some((rank, phase, names.trees().position(|(_, t)| t.name == unit)?)),
-        Stage::Eval => Some((rank, scenario.evaluation.policies.iter().position(|r| r == unit)?, phase)),
-    }
 }

@@ -98,10 +98,11 @@ impl LoggedTree {
         };
         let tree = log.tree(scenario, model.num_states(), &name)?;
         let names = Names::of(scenario);
-        let resolved = names.tree_of(names.tree(&name));
-        let set: Vec<String> = resolved.set.iter().map(|p| names.policy_name(*p).to_string()).collect();
+        let id = names.tree(&name);
+        let resolved = names.tree_of(id);
+        let set = names.set_names(id);
         let jtables = match resolved.leaf {
-            Leaf::Bayes => set.iter().map(|p| log.jtable(p)).collect::<Result<Vec<_>>>()?,
+            Leaf::Bayes => log.jtables(&set)?,
             Leaf::Rollout { .. } => Vec::new(),
         };
         Ok(LoggedTree { name, tree, set_name: resolved.spec.policy_set.clone(), set, jtables, grid: ThetaGrid::of(&scenario.theta) })

@@ -105,6 +105,11 @@ impl Names {
         &self.trees[id.0]
     }
 
+    /// The names of tree `id`'s policy set, in the scenario's order.
+    pub fn set_names(&self, id: TreeId) -> Vec<String> {
+        self.tree_of(id).set.iter().map(|p| self.policy_name(*p).to_string()).collect()
+    }
+
     /// Every tree, in name order.
     pub fn trees(&self) -> impl Iterator<Item = (TreeId, &ResolvedTree)> {
         self.trees.iter().enumerate().map(|(i, t)| (TreeId(i), t))

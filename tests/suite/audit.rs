@@ -11,6 +11,16 @@ fn temp(name: &str) -> PathBuf {
     dir
 }
 
+/// A tiger `ci` run logged at `summary` in a fresh `temp(name)`: (its directory, its run.mcap,
+/// the file read back).
+fn tiger_summary_run(name: &str) -> (PathBuf, PathBuf, tenon::log::RunLog) {
+    let dir = temp(name);
+    run_ci(&root().join("scenarios/tiger.toml"), &dir, "summary");
+    let file = dir.join("run.mcap");
+    let log = tenon::log::read_run(&file).unwrap();
+    (dir, file, log)
+}
+
 /// How [`rewrite`] changes a run file on the way: channel topics, message texts (by file
 /// position and original topic), the `tenon.run` metadata, and the order of the messages
 /// (output position → input position).
@@ -231,10 +241,7 @@ fn reuse_runs_only_trees_and_evaluation_with_the_digests_of_a_full_run() {
 
 #[test]
 fn node_records_that_do_not_fit_are_located_errors_not_panics() {
-    let dir = temp("nodes");
-    run_ci(&root().join("scenarios/tiger.toml"), &dir, "summary");
-    let file = dir.join("run.mcap");
-    let log = tenon::log::read_run(&file).unwrap();
+    let (dir, file, log) = tiger_summary_run("nodes");
     let topic = tenon::record::Topic::node("tree-d3");
     let target = log.sequence.iter().enumerate().filter(|(_, m)| m.topic == topic).nth(5).unwrap().0;
     for (label, edit) in [("parent", r#""parent":4000000000"#), ("id", r#""id":3"#)] {
@@ -309,10 +316,7 @@ fn a_refused_run_leaves_the_earlier_run_alone() {
 
 #[test]
 fn records_out_of_order_twice_or_about_unknown_names_are_refused_by_every_reader() {
-    let dir = temp("order");
-    run_ci(&root().join("scenarios/tiger.toml"), &dir, "summary");
-    let file = dir.join("run.mcap");
-    let log = tenon::log::read_run(&file).unwrap();
+    let (dir, file, log) = tiger_summary_run("order");
     let at = |topic: &str| log.sequence.iter().position(|m| m.topic.path() == topic).unwrap_or_else(|| panic!("{topic}"));
     let first_policy = log.sequence.iter().position(|m| m.topic.kind == tenon::record::Kind::Policy).unwrap();
     let (jtable_row, tally) = (at("/jtable/open-left"), at("/eval/tree-d3/summary"));
