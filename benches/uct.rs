@@ -23,7 +23,7 @@ fn bench_tree<M: Model>(c: &mut Criterion, label: &str, model: &M, s: &Scenario,
     let policies: Vec<Policy> = s.policy_sets[&spec.policy_set]
         .iter()
         .map(|p| match s.fixed_policies.get(p) {
-            Some(f) => fixed_policy(model, p, f),
+            Some(f) => fixed_policy(model, p, f, s.state_grid.as_ref()),
             // A learned policy: the bench stands in "always crawl" (action 3), a safe choice.
             None => Policy { name: p.clone(), source: tenon::learn::PolicySource::Fixed, actions: vec![3; model.num_states() as usize] },
         })

@@ -334,11 +334,31 @@ fn check_peg(p: &crate::scenario::PegParams, scenario: &Scenario) -> Result<(), 
     }
 }
 
-/// Fixed policies name actions the model has, one per discrete state; mirrors need a mirror map.
+/// Fixed policies name actions the model has, one per discrete state or as rules over the state
+/// grid's edges; mirrors need a mirror map.
 fn check_policies(scenario: &Scenario, model: &dyn Describe) -> Result<(), Invalid> {
     let names = model.actions();
+    let action = |path: &str, a: &str| {
+        if names.contains(&a) { Ok(()) } else { Err(Invalid::at(path, format!("an action ({})", names.join(", ")), format!("`{a}`"))) }
+    };
     for (name, fixed) in &scenario.fixed_policies {
-        let path = format!("fixed_policies.{name}.actions");
+        let path = format!("fixed_policies.{name}");
+        match (fixed.actions.is_empty(), &fixed.otherwise) {
+            (false, None) if fixed.rules.is_empty() => {}
+            (true, Some(otherwise)) => {
+                action(&format!("{path}.otherwise"), otherwise)?;
+                check_rules(&path, &fixed.rules, scenario.state_grid.as_ref(), &action)?;
+                continue;
+            }
+            _ => {
+                return Err(Invalid::at(
+                    &path,
+                    "either `actions` (one per discrete state) or `rules` with `otherwise`",
+                    if fixed.actions.is_empty() { "neither" } else { "both" },
+                ));
+            }
+        }
+        let path = format!("{path}.actions");
         if fixed.actions.len() != model.num_states() as usize {
             return Err(Invalid::at(
                 &path,
@@ -347,15 +367,43 @@ fn check_policies(scenario: &Scenario, model: &dyn Describe) -> Result<(), Inval
             ));
         }
         for (i, a) in fixed.actions.iter().enumerate() {
-            if !names.contains(&a.as_str()) {
-                return Err(Invalid::at(&format!("{path}.{i}"), format!("an action ({})", names.join(", ")), format!("`{a}`")));
-            }
+            action(&format!("{path}.{i}"), a)?;
         }
     }
     if let Some((name, _)) = scenario.mirrors.iter().next()
         && model.mirror_action(0).is_none()
     {
         return Err(Invalid::at(&format!("mirrors.{name}"), "a model with a mirror map", "a model without one"));
+    }
+    Ok(())
+}
+
+/// Rules need a state grid; each names an action, an axis of the grid and one of its edges.
+fn check_rules(
+    path: &str,
+    rules: &[crate::scenario::BinRule],
+    grid: Option<&crate::scenario::StateGridSpec>,
+    action: &dyn Fn(&str, &str) -> Result<(), Invalid>,
+) -> Result<(), Invalid> {
+    let Some(grid) = grid else {
+        return Err(Invalid::at(&format!("{path}.rules"), "a model with a [state_grid] (rules are over its bins)", "a model without one"));
+    };
+    for (i, rule) in rules.iter().enumerate() {
+        let at = format!("{path}.rules.{i}");
+        action(&format!("{at}.action"), &rule.action)?;
+        for (side, bounds) in [("above", &rule.above), ("below", &rule.below)] {
+            for (axis, value) in bounds {
+                let field = format!("{at}.{side}.{axis}");
+                let axes: Vec<&str> = grid.axes.iter().map(|a| a.name.as_str()).collect();
+                let Some(spec) = grid.axes.iter().find(|a| a.name == *axis) else {
+                    return Err(Invalid::at(&field, format!("an axis of state_grid ({})", axes.join(", ")), format!("`{axis}`")));
+                };
+                if !spec.edges.contains(value) {
+                    let edges: Vec<String> = spec.edges.iter().map(f64::to_string).collect();
+                    return Err(Invalid::at(&field, format!("an edge of axis {axis} ({})", edges.join(", ")), value.to_string()));
+                }
+            }
+        }
     }
     Ok(())
 }

@@ -55,7 +55,7 @@ pub fn learn_stage<M: Model>(cx: &StageContext<'_, M>, out: &mut RunOutput, rec:
 pub fn policy_stage<M: Model>(cx: &StageContext<'_, M>, out: &mut RunOutput, rec: &mut (dyn Recorder + Send)) -> u64 {
     let StageContext { model, scenario, .. } = *cx;
     for (name, spec) in &scenario.fixed_policies {
-        out.policies.insert(out.names.policy(name), fixed_policy(model, name, spec));
+        out.policies.insert(out.names.policy(name), fixed_policy(model, name, spec, scenario.state_grid.as_ref()));
     }
     for (name, spec) in &scenario.mirrors {
         let mirrored = mirror_policy(model, name, &out.policies[&out.names.policy(&spec.of)]);

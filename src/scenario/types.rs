@@ -159,11 +159,35 @@ pub struct Linear {
     pub end: f64,
 }
 
-/// A stationary policy written out by hand: one action name per discrete state.
+/// A stationary policy written out by hand, in one of two forms: `actions`, one action name per
+/// discrete state (small models), or `rules` over the state grid's bins with an `otherwise`
+/// action (models with a `[state_grid]`, whose states are too many to list). Empty fields are not
+/// serialised, so a scenario written in the first form hashes as it did before rules existed.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FixedPolicySpec {
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub actions: Vec<String>,
+    /// First match wins; a state no rule matches takes `otherwise`.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub rules: Vec<BinRule>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub otherwise: Option<String>,
+}
+
+/// "Do `action` where every listed axis's bin lies wholly above (or below) a value." Each value
+/// must be one of that axis's edges, so a rule is exact on the grid: a bin is either inside or
+/// outside it, never cut.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BinRule {
+    pub action: String,
+    /// Axis name → edge: the state's bin on that axis starts at or above the edge.
+    #[serde(default)]
+    pub above: BTreeMap<String, f64>,
+    /// Axis name → edge: the state's bin on that axis ends at or below the edge.
+    #[serde(default)]
+    pub below: BTreeMap<String, f64>,
 }
 
 /// The mirror image of another policy (the model must declare a mirror map).
