@@ -36,6 +36,9 @@ pub enum Error {
     /// The MCAP writer refused.
     #[error("writing the run log: {0}")]
     Log(String),
+    /// A figure's SVG could not be rendered to PNG (a bug in the figure, not in the input).
+    #[error("drawing a figure: {0}")]
+    Figure(String),
 }
 
 impl Error {
@@ -45,7 +48,7 @@ impl Error {
             Error::Scenario { .. } | Error::RunFile { .. } | Error::Usage(_) => 2,
             Error::Divergence(_) => 3,
             Error::Incomplete(_) => 4,
-            Error::Io { .. } | Error::Log(_) => 1,
+            Error::Io { .. } | Error::Log(_) | Error::Figure(_) => 1,
         }
     }
 

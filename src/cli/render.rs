@@ -9,7 +9,7 @@ use crate::log::read_run;
 use crate::model::peg_in_hole::force_feedback;
 use crate::model::{Model, Outcome, PegInHole, PegState};
 use crate::pipeline::{RunOutput, controller_for};
-use crate::report::{Panel, figure1_png, figure1_svg, write_atomic, write_atomic_bytes};
+use crate::report::{Panel, figure1_svg, write_figure};
 use crate::rng::Stream;
 use crate::scenario::{Initial, ModelSpec, Scenario};
 use clap::Args;
@@ -131,8 +131,7 @@ fn write_figure1(model: &PegInHole, drawn: &[Drawn], dir: &Path, columns: usize)
         })
         .collect();
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
-    write_atomic(&dir.join("figure1.svg"), &figure1_svg(&panels, columns))?;
-    write_atomic_bytes(&dir.join("figure1.png"), &figure1_png(&panels, columns))?;
+    write_figure(dir, "figure1", &figure1_svg(&panels, columns))?;
     println!("wrote {} and figure1.png", dir.join("figure1.svg").display());
     Ok(())
 }

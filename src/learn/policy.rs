@@ -1,9 +1,9 @@
 //! Stationary policies: one action per discrete state.
 
 use super::robust_q::QTable;
+use crate::grid::StateGrid;
 use crate::model::{Describe, Driver, Model};
 use crate::rng::Stream;
-use crate::grid::StateGrid;
 use crate::scenario::{BinRule, FixedPolicySpec, StateGridSpec};
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};

@@ -1,8 +1,8 @@
 //! Figure 2 of the paper: success rate and mean steps (successes only) against θ, one line per
-//! policy, from the per-θ bins of every evaluated row. SVG with axes and legend; PNG with the
-//! same lines and frames, no text.
+//! policy, from the per-θ bins of every evaluated row. One SVG with a title, axes and a legend;
+//! the PNG is rendered from it.
 
-use super::raster::{Canvas, Rgb};
+use super::svg::{Rgb, escape, hex, open};
 use crate::eval::Tally;
 use std::fmt::Write;
 
@@ -10,6 +10,8 @@ use std::fmt::Write;
 pub struct Series<'a> {
     pub label: String,
     pub colour: Rgb,
+    /// Dashed, for rows past the palette's length (their colour repeats an earlier row's).
+    pub dashed: bool,
     pub tally: &'a Tally,
 }
 
@@ -24,8 +26,8 @@ pub fn parse_colour(hex: &str) -> Rgb {
     [byte(1), byte(3), byte(5)]
 }
 
-const WIDTH: f64 = 920.0;
-const PLOT: [f64; 4] = [70.0, 30.0, 700.0, 300.0]; // left, top, width, height of each plot
+const WIDTH: f64 = 1080.0;
+const PLOT: [f64; 4] = [70.0, 50.0, 700.0, 300.0]; // left, top, width, height of each plot
 const GAP: f64 = 60.0;
 
 /// (plot index, value range) → pixel mapping for θ (metres) and a value.
@@ -57,15 +59,24 @@ fn ranges(series: &[Series<'_>], step_cap: u32) -> ([f64; 2], [[f64; 2]; 2]) {
     (x, [[0.0, 100.0], [0.0, f64::from(step_cap)]])
 }
 
-fn hex(c: Rgb) -> String {
-    format!("#{:02x}{:02x}{:02x}", c[0], c[1], c[2])
+/// An axis value: whole numbers without decimals, others with one.
+fn tick(v: f64) -> String {
+    if (v - v.round()).abs() < 1e-9 { format!("{v:.0}") } else { format!("{v:.1}") }
+}
+
+fn dash(series: &Series<'_>) -> &'static str {
+    if series.dashed { " stroke-dasharray=\"6 3\"" } else { "" }
 }
 
 pub fn figure2_svg(series: &[Series<'_>], step_cap: u32) -> String {
     let height = PLOT[1] + 2.0 * PLOT[3] + GAP + 50.0;
     let (x_range, y_ranges) = ranges(series, step_cap);
-    let mut s = format!(
-        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{WIDTH}\" height=\"{height}\" viewBox=\"0 0 {WIDTH} {height}\" font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n"
+    let mut s = open(WIDTH, height);
+    let episodes = series.first().map_or(0, |first| first.tally.episodes);
+    let _ = writeln!(
+        s,
+        "<text x=\"{}\" y=\"24\" font-size=\"15\">Figure 2: success rate and mean steps against the hole's position θ ({episodes} episodes per row)</text>",
+        PLOT[0]
     );
     for (plot, (y_range, title)) in y_ranges.iter().zip(["success rate (%)", "mean steps of successes"]).enumerate() {
         let top = PLOT[1] + plot as f64 * (PLOT[3] + GAP);
@@ -82,11 +93,12 @@ pub fn figure2_svg(series: &[Series<'_>], step_cap: u32) -> String {
             let [_, y] = to_px(plot, x_range[0], v, x_range, *y_range);
             let _ = writeln!(
                 s,
-                "<line x1=\"{}\" y1=\"{y:.1}\" x2=\"{}\" y2=\"{y:.1}\" stroke=\"#ddd\"/><text x=\"{}\" y=\"{:.1}\" text-anchor=\"end\">{v:.0}</text>",
+                "<line x1=\"{}\" y1=\"{y:.1}\" x2=\"{}\" y2=\"{y:.1}\" stroke=\"#ddd\"/><text x=\"{}\" y=\"{:.1}\" text-anchor=\"end\">{}</text>",
                 PLOT[0],
                 PLOT[0] + PLOT[2],
                 PLOT[0] - 6.0,
-                y + 4.0
+                y + 4.0,
+                tick(v)
             );
         }
         for k in 0..=8 {
@@ -98,9 +110,10 @@ pub fn figure2_svg(series: &[Series<'_>], step_cap: u32) -> String {
             let pts: Vec<String> = points(series, plot, x_range, *y_range).iter().map(|[x, y]| format!("{x:.1},{y:.1}")).collect();
             let _ = writeln!(
                 s,
-                "<polyline points=\"{}\" fill=\"none\" stroke=\"{}\" stroke-width=\"1.8\"/>",
+                "<polyline points=\"{}\" fill=\"none\" stroke=\"{}\" stroke-width=\"1.8\"{}/>",
                 pts.join(" "),
-                hex(series.colour)
+                hex(series.colour),
+                dash(series)
             );
         }
     }
@@ -110,41 +123,16 @@ pub fn figure2_svg(series: &[Series<'_>], step_cap: u32) -> String {
         let x = PLOT[0] + PLOT[2] + 16.0;
         let _ = writeln!(
             s,
-            "<line x1=\"{x}\" y1=\"{y}\" x2=\"{}\" y2=\"{y}\" stroke=\"{}\" stroke-width=\"3\"/><text x=\"{}\" y=\"{}\">{}</text>",
+            "<line x1=\"{x}\" y1=\"{y}\" x2=\"{}\" y2=\"{y}\" stroke=\"{}\" stroke-width=\"3\"{}/><text x=\"{}\" y=\"{}\">{}</text>",
             x + 22.0,
             hex(series.colour),
+            dash(series),
             x + 28.0,
             y + 4.0,
-            super::svg::escape(&series.label)
+            escape(&series.label)
         );
     }
     s + "</svg>\n"
-}
-
-pub fn figure2_png(series: &[Series<'_>], step_cap: u32) -> Vec<u8> {
-    let height = PLOT[1] + 2.0 * PLOT[3] + GAP + 50.0;
-    let (x_range, y_ranges) = ranges(series, step_cap);
-    let mut canvas = Canvas::new(WIDTH as u32, height as u32, [255; 3]);
-    for (plot, y_range) in y_ranges.iter().enumerate() {
-        let top = PLOT[1] + plot as f64 * (PLOT[3] + GAP);
-        for k in 0..=4 {
-            let [_, y] = to_px(plot, x_range[0], y_range[0] + (y_range[1] - y_range[0]) * f64::from(k) / 4.0, x_range, *y_range);
-            canvas.line([PLOT[0], y], [PLOT[0] + PLOT[2], y], 1.0, [221; 3]);
-        }
-        for series in series {
-            for pair in points(series, plot, x_range, *y_range).windows(2) {
-                canvas.line(pair[0], pair[1], 1.8, series.colour);
-            }
-        }
-        let frame = [[PLOT[0], top], [PLOT[0] + PLOT[2], top], [PLOT[0] + PLOT[2], top + PLOT[3]], [PLOT[0], top + PLOT[3]]];
-        canvas.outline(&frame, 1.0, [68; 3]);
-    }
-    for (i, series) in series.iter().enumerate() {
-        let y = PLOT[1] + 10.0 + 20.0 * i as f64;
-        let x = PLOT[0] + PLOT[2] + 16.0;
-        canvas.line([x, y], [x + 22.0, y], 3.0, series.colour);
-    }
-    canvas.to_png()
 }
 
 #[cfg(test)]
@@ -154,7 +142,7 @@ mod tests {
     #[test]
     fn row_names_with_markup_do_not_break_the_svg() {
         let tally = Tally::new(&[], &[-2.0, 0.0, 2.0]);
-        let series = [Series { label: "a<b>&c".into(), colour: PALETTE[0], tally: &tally }];
+        let series = [Series { label: "a<b>&c".into(), colour: PALETTE[0], dashed: false, tally: &tally }];
         let svg = figure2_svg(&series, 50);
         assert!(svg.contains(">a&lt;b&gt;&amp;c</text>"), "{svg}");
         assert!(!svg.contains("a<b>"), "raw markup in the file");

@@ -1,7 +1,8 @@
 //! The run directory's small files, each written to a temporary name and renamed, so a file
 //! that exists is complete.
 
-use super::figure2::{PALETTE, Series, figure2_png, figure2_svg, parse_colour};
+use super::figure2::{PALETTE, Series, figure2_svg, parse_colour};
+use super::png::png_of;
 use super::table1::{TableRow, learner_of, table1, timings_md};
 use crate::error::{Error, Result};
 use crate::eval::Tally;
@@ -21,6 +22,13 @@ pub fn write_atomic_bytes(path: &Path, contents: &[u8]) -> Result<()> {
     std::fs::rename(&part, path).map_err(|e| Error::io(path, e))
 }
 
+/// `<stem>.svg` and `<stem>.png` rendered from it: a figure is drawn once.
+pub fn write_figure(dir: &Path, stem: &str, svg: &str) -> Result<()> {
+    let png = png_of(svg)?;
+    write_atomic(&dir.join(format!("{stem}.svg")), svg)?;
+    write_atomic_bytes(&dir.join(format!("{stem}.png")), &png)
+}
+
 /// The Table 1 rows of a finished run, in evaluation order.
 pub fn table_rows(out: &RunOutput) -> Vec<TableRow> {
     let sources = out.policies.iter().map(|(id, p)| (out.names.policy_name(*id), &p.source)).collect();
@@ -38,8 +46,7 @@ pub fn write_run_dir(dir: &Path, scenario: &Scenario, out: &RunOutput, threads: 
     write_atomic(&dir.join("timings.md"), &timings_md(&out.timings, threads, peak_memory_bytes))?;
     if out.evals.iter().any(|e| e.tally.bins.len() > 1) {
         let series = figure2_series(scenario, out.evals.iter().map(|e| (e.row.as_str(), &e.tally)));
-        write_atomic(&dir.join("figure2.svg"), &figure2_svg(&series, scenario.evaluation.step_cap))?;
-        write_atomic_bytes(&dir.join("figure2.png"), &figure2_png(&series, scenario.evaluation.step_cap))?;
+        write_figure(dir, "figure2", &figure2_svg(&series, scenario.evaluation.step_cap))?;
     }
     Ok(())
 }
@@ -50,15 +57,15 @@ pub fn figure2_series<'a>(scenario: &Scenario, rows: impl Iterator<Item = (&'a s
     let mut next = 0;
     rows.map(|(name, tally)| {
         let reference = scenario.evaluation.reference.get(name);
-        let colour = match reference.and_then(|r| r.colour.as_deref()) {
-            Some(c) => parse_colour(c),
+        let (colour, dashed) = match reference.and_then(|r| r.colour.as_deref()) {
+            Some(c) => (parse_colour(c), false),
             None => {
                 next += 1;
-                PALETTE[(next - 1) % PALETTE.len()]
+                (PALETTE[(next - 1) % PALETTE.len()], next > PALETTE.len())
             }
         };
         let label = reference.map_or(name.to_string(), |r| format!("{name} ({})", r.label));
-        Series { label, colour, tally }
+        Series { label, colour, dashed, tally }
     })
     .collect()
 }

@@ -75,12 +75,25 @@ pub enum Selection<'a> {
     Subtree { path: Option<&'a str>, depth: u32, top: Option<usize> },
     /// The `top` most visited nodes where the leaf rule picks `policy`.
     LeafPicks { policy: &'a str, top: usize },
+    /// At most `limit` nodes, most visited first, grown from the root so that every node's parent
+    /// is among them (what the browser explorer embeds of a large tree).
+    MostVisited { limit: usize },
 }
 
 impl LoggedTree {
     /// The tree's name.
     pub fn name(&self) -> &str {
         &self.name
+    }
+
+    /// How many nodes the tree has (at least the root).
+    pub fn node_count(&self) -> u32 {
+        self.tree.len()
+    }
+
+    /// The names of the tree's policy set, in set order.
+    pub fn policies(&self) -> &[String] {
+        &self.set
     }
 
     /// Tree `name` of the run (default: the first tree Table 1 evaluates, else the first by name).
@@ -146,6 +159,7 @@ impl LoggedTree {
                 found.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
                 found.into_iter().take(top).map(|(_, n)| n).collect()
             }
+            Selection::MostVisited { limit } => most_visited(tree, limit),
         };
         Ok(nodes.into_iter().map(|n| self.describe(model, n)).collect())
     }
@@ -237,6 +251,24 @@ fn collect(tree: &Tree, node: NodeId, depth: u32, top: Option<usize>, out: &mut 
     for (_, child) in kids.into_iter().take(top.unwrap_or(usize::MAX)) {
         collect(tree, child, depth - 1, top, out);
     }
+}
+
+/// Best-first from the root by weight (visits + arrivals, ties to the lower id): the `limit`
+/// heaviest nodes whose parents are all included, in the order they were taken.
+fn most_visited(tree: &Tree, limit: usize) -> Vec<NodeId> {
+    let weight = |n: NodeId| tree.visits(n) + tree.arrivals_total(n);
+    let mut frontier = std::collections::BinaryHeap::from([(weight(ROOT), std::cmp::Reverse(ROOT))]);
+    let mut out = Vec::new();
+    while let Some((_, std::cmp::Reverse(node))) = frontier.pop() {
+        if out.len() == limit {
+            break;
+        }
+        out.push(node);
+        for u in tree.all_actions() {
+            frontier.extend(tree.children[tree.edge(node, u)].iter().map(|(_, c)| (weight(*c), std::cmp::Reverse(*c))));
+        }
+    }
+    out
 }
 
 #[cfg(test)]

@@ -112,6 +112,35 @@ fn report_reproduces_table1_from_the_log() {
     assert!(out.contains("| tree-d3 | 5000 |"));
 }
 
+/// `report.html` holds Table 1 and every tree, each cut to `--tree-nodes` nodes grown from the
+/// root (every embedded node's parent is embedded), says what it left out, and loads nothing
+/// from the network. The browser half of this is `tools/check_report.py`, run by `.ci/run`.
+#[test]
+fn report_html_embeds_table1_and_every_tree_cut_to_the_bound() {
+    let dir = tiger_run();
+    let (code, _, err) = tenon(&["report", dir.to_str().unwrap(), "--tree-nodes", "5"]);
+    assert_eq!(code, 0, "{err}");
+    let html = std::fs::read_to_string(dir.join("report.html")).unwrap();
+    assert!(html.contains("<td>tree-d3</td><td class=\"num\">5000</td>"), "Table 1 as HTML");
+    let data = html.split("<script type=\"application/json\" id=\"tree-data\">").nth(1).and_then(|r| r.split("</script>").next()).unwrap();
+    let trees: serde_json::Value = serde_json::from_str(data).unwrap();
+    let trees = trees.as_array().unwrap();
+    assert_eq!(trees.len(), 3, "tiger's three trees");
+    for tree in trees {
+        let nodes = tree["nodes"].as_array().unwrap();
+        let total = tree["total"].as_u64().unwrap();
+        assert_eq!(nodes.len() as u64, total.min(5), "{}", tree["name"]);
+        let ids: Vec<u64> = nodes.iter().map(|n| n["id"].as_u64().unwrap()).collect();
+        assert_eq!(nodes[0]["parent"], serde_json::Value::Null, "the root first");
+        assert!(nodes.iter().skip(1).all(|n| ids.contains(&n["parent"].as_u64().unwrap())), "every parent embedded");
+        let p: f64 = nodes[0]["p"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).sum();
+        assert!((p - 1.0).abs() < 1e-5, "the root's posterior sums to 1: {p}");
+        assert!(html.contains(&format!("the 5 most visited of {total} nodes")), "the page says what it left out");
+    }
+    let external = html.matches("http").count() - html.matches("xmlns=\"http://www.w3.org/2000/svg\"").count();
+    assert_eq!(external, 0, "nothing from the network");
+}
+
 #[test]
 fn a_file_that_is_not_a_run_is_a_clear_error() {
     let path = std::env::temp_dir().join(format!("tenon-not-mcap-{}.mcap", std::process::id()));

@@ -251,7 +251,12 @@ fn a_rule_value_that_is_not_an_edge_of_its_axis_is_refused() {
     let e = check_broken_in("peg_in_hole", "rule-edge", "fy_n = 0.5, torque_n_m = 0.005 }", "fy_n = 0.5, torque_n_m = 0.004 }");
     assert_names(&e, 148, "fixed_policies.feel.rules.0.above.torque_n_m", "an edge of axis torque_n_m (-0.015, -0.005, 0.005, 0.015)");
     let e = check_broken_in("peg_in_hole", "rule-axis", "below = { torque_n_m = -0.005 }", "below = { torq_n_m = -0.005 }");
-    assert_names(&e, 149, "fixed_policies.feel.rules.1.below.torq_n_m", "an axis of state_grid (x_m, y_m, angle_rad, fx_n, fy_n, torque_n_m)");
+    assert_names(
+        &e,
+        149,
+        "fixed_policies.feel.rules.1.below.torq_n_m",
+        "an axis of state_grid (x_m, y_m, angle_rad, fx_n, fy_n, torque_n_m)",
+    );
     let e = check_broken_in("peg_in_hole", "rule-action", "{ action = \"left\", above", "{ action = \"leftt\", above");
     assert_names(&e, 148, "fixed_policies.feel.rules.0.action", "found `leftt`");
 }
