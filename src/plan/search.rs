@@ -12,6 +12,7 @@ use crate::model::{Model, Outcome, observe};
 use crate::record::{RecordExt, Recorder, SimulationRecord, Topic};
 use crate::rng::Stream;
 use crate::scenario::{Condition, Prior, TreeSpec};
+use rayon::prelude::*;
 
 /// Everything a search reads. Building it computes nothing (construction is cheap; `search` runs).
 pub struct SearchInput<'a, M: Model> {
@@ -31,18 +32,55 @@ pub struct SearchInput<'a, M: Model> {
     pub tick: crate::learn::Tick<'a>,
 }
 
+/// Visits of the simulations of a batch that have descended but are not backed up yet, per
+/// edge, and the cost such a visit stands for: the worst simulation total backed up so far in
+/// this tree (a deterministic virtual loss, in the tree's own cost scale). Empty for a batch of
+/// one, whose search is the sequential one bit for bit.
+#[derive(Default)]
+struct Pending {
+    visits: Vec<u32>,
+    loss: f64,
+}
+
+impl Pending {
+    fn at(&self, edge: usize) -> u32 {
+        self.visits.get(edge).copied().unwrap_or(0)
+    }
+
+    fn add(&mut self, tree: &Tree, path: &[(NodeId, Action, f64, Obs)]) {
+        self.visits.resize(tree.edge_n.len(), 0);
+        for (node, action, _, _) in path {
+            self.visits[tree.edge(*node, *action)] += 1;
+        }
+    }
+
+    fn remove(&mut self, tree: &Tree, path: &[(NodeId, Action, f64, Obs)]) {
+        for (node, action, _, _) in path {
+            self.visits[tree.edge(*node, *action)] -= 1;
+        }
+    }
+}
+
 /// UCT's choice at `node`: an untried action first (lowest index), else
-/// argmin Q − c·√(ln N / n), lowest index on ties.
-fn select(tree: &Tree, node: NodeId, c: f64) -> Action {
+/// argmin Q − c·√(ln N / n), lowest index on ties. Pending visits count as tried, add to n and
+/// N, and pull Q toward the virtual loss; an edge without them reads exactly as sequential UCT.
+fn select(tree: &Tree, node: NodeId, c: f64, pending: &Pending) -> Action {
     let e = tree.edge(node, Action(0));
-    let n_edges = &tree.edge_n[e..e + tree.actions as usize];
-    if let Some(u) = n_edges.iter().position(|n| *n == 0) {
+    let actions = tree.actions as usize;
+    let n = |u: usize| tree.edge_n[e + u] + pending.at(e + u);
+    if let Some(u) = (0..actions).position(|u| n(u) == 0) {
         return Action(u as u32);
     }
-    let log_n = f64::from(n_edges.iter().sum::<u32>()).ln();
+    let log_n = f64::from((0..actions).map(n).sum::<u32>()).ln();
     let mut best = (0u32, f64::INFINITY);
-    for (u, n) in n_edges.iter().enumerate() {
-        let score = tree.edge_q[e + u] - c * (log_n / f64::from(*n)).sqrt();
+    for u in 0..actions {
+        let virtual_visits = pending.at(e + u);
+        let q = if virtual_visits == 0 {
+            tree.edge_q[e + u]
+        } else {
+            (tree.edge_q[e + u] * f64::from(tree.edge_n[e + u]) + pending.loss * f64::from(virtual_visits)) / f64::from(n(u))
+        };
+        let score = q - c * (log_n / f64::from(n(u))).sqrt();
         if score < best.1 {
             best = (u as u32, score);
         }
@@ -65,25 +103,87 @@ fn count(tree: &mut Tree, node: NodeId, action: Action, outcome: Obs, child: Nod
     }
 }
 
-/// The leaf's value and the transitions a rollout simulated for it.
-fn leaf_value<M: Model>(input: &SearchInput<'_, M>, tree: &Tree, node: NodeId, theta: f64, x: &M::State, rng: &mut Stream) -> (f64, u64) {
-    match input.rollout {
-        Some((policy, cap)) => {
-            let ending = rollout(input.model, policy, theta, x, cap, rng);
-            (ending.cost, u64::from(ending.steps))
-        }
-        None => {
-            let belief = posterior(tree, &input.theta_grid.mass, node);
-            (best_policy(&belief, &input.jtables, tree.outcome[node.index()].0).value, 0)
-        }
-    }
+/// One simulation between its descent and its backup.
+struct Descent<S> {
+    k: u32,
+    theta: f64,
+    cell: usize,
+    path: Vec<(NodeId, Action, f64, Obs)>,
+    leaf: LeafState<S>,
+}
+
+enum LeafState<S> {
+    /// Known at the end of the descent: 0 after a terminal outcome, or the Bayesian leaf from
+    /// the counts current then (the simulation's own sample included).
+    Known(f64),
+    /// The BAMCP rollout still to run from the state, on the simulation's stream as the descent
+    /// left it (boxed: a peg state and a stream are large beside an f64).
+    Rollout(Box<(S, Stream)>),
 }
 
 /// Simulations between two log flushes and progress ticks: a simulation is a few microseconds,
 /// so a flush (a closed MCAP chunk) after each would cost more than the search.
 const SIMULATIONS_PER_FLUSH: u32 = 1024;
 
-/// Runs `spec.simulations` simulations; simulation k uses the stream (seed, "plan", name, k).
+/// Simulation `k` from the root to its leaf: θ from b0 on the stream (seed, "plan", name, k),
+/// UCT with the pending visits, outcomes counted under θ's cell as they happen.
+fn descend<M: Model>(input: &SearchInput<'_, M>, tree: &mut Tree, pending: &Pending, k: u32, transitions: &mut u64) -> Descent<M::State> {
+    let (model, spec) = (input.model, input.spec);
+    let mut rng = Stream::derive(input.seed, "plan", input.name, u64::from(k));
+    let theta = grid::sample(input.prior, &mut rng);
+    let cell = input.theta_grid.cell_of(theta);
+    let mut x = input.root.clone();
+    let mut node = ROOT;
+    let mut path = Vec::with_capacity(spec.depth as usize);
+    let leaf = loop {
+        if tree.depth[node.index()] >= spec.depth {
+            break at_leaf(input, tree, node, x, rng);
+        }
+        let action = select(tree, node, spec.uct_c, pending);
+        let tr = model.step(theta, &x, action.0, &mut rng);
+        *transitions += 1;
+        let outcome = Obs(observe(model, &tr));
+        let (child, created) = tree.child_or_insert(node, action, outcome);
+        count(tree, node, action, outcome, child, cell);
+        path.push((node, action, tr.cost, outcome));
+        if tr.outcome != Outcome::Running {
+            break LeafState::Known(0.0);
+        }
+        x = tr.next;
+        node = child;
+        if created {
+            break at_leaf(input, tree, node, x, rng);
+        }
+    };
+    Descent { k, theta, cell, path, leaf }
+}
+
+/// A new node or a depth-D node: the Bayesian leaf now, or a rollout for later.
+fn at_leaf<M: Model>(input: &SearchInput<'_, M>, tree: &Tree, node: NodeId, x: M::State, rng: Stream) -> LeafState<M::State> {
+    match input.rollout {
+        Some(_) => LeafState::Rollout(Box::new((x, rng))),
+        None => {
+            let belief = posterior(tree, &input.theta_grid.mass, node);
+            LeafState::Known(best_policy(&belief, &input.jtables, tree.outcome[node.index()].0).value)
+        }
+    }
+}
+
+/// Runs a pending rollout; returns its transitions.
+fn roll<M: Model>(input: &SearchInput<'_, M>, descent: &mut Descent<M::State>) -> u64 {
+    let LeafState::Rollout(pending) = &mut descent.leaf else { return 0 };
+    let (policy, cap) = input.rollout.expect("a rollout leaf");
+    let (x, rng) = &mut **pending;
+    let ending = rollout(input.model, policy, descent.theta, x, cap, rng);
+    descent.leaf = LeafState::Known(ending.cost);
+    u64::from(ending.steps)
+}
+
+/// Runs `spec.simulations` simulations, `spec.batch` at a time: each batch descends in index
+/// order (each simulation steering away from the earlier ones' pending paths), runs its
+/// rollouts (in parallel when the batch has more than one), then backs up in index order. The
+/// tree, every record and the transition count are the same for any thread count; a batch of
+/// one is the sequential search.
 pub fn search<M: Model>(input: &SearchInput<'_, M>, rec: &mut impl Recorder) -> (Tree, u64) {
     let model = input.model;
     let spec = input.spec;
@@ -99,58 +199,51 @@ pub fn search<M: Model>(input: &SearchInput<'_, M>, rec: &mut impl Recorder) -> 
     );
     let topic = Topic::simulation(input.name);
     let mut transitions = 0u64;
-    let mut path: Vec<(NodeId, Action, f64, Obs)> = Vec::with_capacity(spec.depth as usize);
-    for k in 0..spec.simulations {
-        if k % SIMULATIONS_PER_FLUSH == SIMULATIONS_PER_FLUSH - 1 {
-            (input.tick)(u64::from(SIMULATIONS_PER_FLUSH));
+    let mut pending = Pending::default();
+    let batch = spec.batch.max(1);
+    for first in (0..spec.simulations).step_by(batch as usize) {
+        let last = spec.simulations.min(first.saturating_add(batch));
+        let mut descents = Vec::with_capacity((last - first) as usize);
+        for k in first..last {
+            let descent = descend(input, &mut tree, &pending, k, &mut transitions);
+            if batch > 1 {
+                pending.add(&tree, &descent.path);
+            }
+            descents.push(descent);
         }
-        let mut rng = Stream::derive(input.seed, "plan", input.name, u64::from(k));
-        let theta = grid::sample(input.prior, &mut rng);
-        let cell = input.theta_grid.cell_of(theta);
-        let mut x = input.root.clone();
-        let mut node = ROOT;
-        path.clear();
-        let leaf = loop {
-            if tree.depth[node.index()] >= spec.depth {
-                let (value, steps) = leaf_value(input, &tree, node, theta, &x, &mut rng);
-                transitions += steps;
-                break value;
-            }
-            let action = select(&tree, node, spec.uct_c);
-            let tr = model.step(theta, &x, action.0, &mut rng);
-            transitions += 1;
-            let outcome = Obs(observe(model, &tr));
-            let (child, created) = tree.child_or_insert(node, action, outcome);
-            count(&mut tree, node, action, outcome, child, cell);
-            path.push((node, action, tr.cost, outcome));
-            if tr.outcome != Outcome::Running {
-                break 0.0;
-            }
-            x = tr.next;
-            node = child;
-            if created {
-                let (value, steps) = leaf_value(input, &tree, node, theta, &x, &mut rng);
-                transitions += steps;
-                break value;
-            }
+        transitions += if descents.len() > 1 {
+            descents.par_iter_mut().map(|d| roll(input, d)).collect::<Vec<u64>>().iter().sum::<u64>()
+        } else {
+            descents.iter_mut().map(|d| roll(input, d)).sum()
         };
-        let mut total = leaf;
-        for (n, u, cost, _) in path.iter().rev() {
-            total += cost;
-            let e = tree.edge(*n, *u);
-            tree.edge_n[e] += 1;
-            tree.edge_q[e] += (total - tree.edge_q[e]) / f64::from(tree.edge_n[e]);
-        }
-        rec.record_with(&topic, || SimulationRecord {
-            simulation: k,
-            theta,
-            cell: cell as u32,
-            path: path.iter().map(|(_, u, _, o)| [u.0, o.0]).collect(),
-            leaf_value: leaf,
-            total,
-        });
-        if (k + 1) % SIMULATIONS_PER_FLUSH == 0 {
-            rec.boundary();
+        for descent in descents {
+            if batch > 1 {
+                pending.remove(&tree, &descent.path);
+            }
+            let Descent { k, theta, cell, path, leaf } = descent;
+            let LeafState::Known(leaf) = leaf else { unreachable!("every rollout ran") };
+            if k % SIMULATIONS_PER_FLUSH == SIMULATIONS_PER_FLUSH - 1 {
+                (input.tick)(u64::from(SIMULATIONS_PER_FLUSH));
+            }
+            let mut total = leaf;
+            for (n, u, cost, _) in path.iter().rev() {
+                total += cost;
+                let e = tree.edge(*n, *u);
+                tree.edge_n[e] += 1;
+                tree.edge_q[e] += (total - tree.edge_q[e]) / f64::from(tree.edge_n[e]);
+            }
+            pending.loss = pending.loss.max(total);
+            rec.record_with(&topic, || SimulationRecord {
+                simulation: k,
+                theta,
+                cell: cell as u32,
+                path: path.iter().map(|(_, u, _, o)| [u.0, o.0]).collect(),
+                leaf_value: leaf,
+                total,
+            });
+            if (k + 1) % SIMULATIONS_PER_FLUSH == 0 {
+                rec.boundary();
+            }
         }
     }
     (input.tick)(u64::from(spec.simulations % SIMULATIONS_PER_FLUSH));
@@ -178,11 +271,11 @@ mod tests {
 
     #[test]
     fn select_tries_the_lowest_untried_action_first() {
-        assert_eq!(select(&root_with(&[0, 0, 0], &[0.0; 3]), ROOT, 1.0), u(0));
+        assert_eq!(select(&root_with(&[0, 0, 0], &[0.0; 3]), ROOT, 1.0, &Pending::default()), u(0));
         // Even a tried action with a very low Q waits until every action was tried once.
-        assert_eq!(select(&root_with(&[2, 0, 0], &[-100.0, 0.0, 0.0]), ROOT, 1.0), u(1));
-        assert_eq!(select(&root_with(&[2, 1, 0], &[-100.0, -100.0, 0.0]), ROOT, 0.0), u(2));
-        assert_eq!(select(&root_with(&[0, 5, 5], &[0.0, -1.0, -1.0]), ROOT, 1.0), u(0));
+        assert_eq!(select(&root_with(&[2, 0, 0], &[-100.0, 0.0, 0.0]), ROOT, 1.0, &Pending::default()), u(1));
+        assert_eq!(select(&root_with(&[2, 1, 0], &[-100.0, -100.0, 0.0]), ROOT, 0.0, &Pending::default()), u(2));
+        assert_eq!(select(&root_with(&[0, 5, 5], &[0.0, -1.0, -1.0]), ROOT, 1.0, &Pending::default()), u(0));
     }
 
     #[test]
@@ -194,19 +287,19 @@ mod tests {
         // c = 1: 0.45497 > 0.05798, exploration flips the choice to the rarely tried u1
         // (the flip is at c = 0.5 / (1.44202 − 0.54503) = 0.5574).
         let t = root_with(&[7, 1], &[1.0, 1.5]);
-        assert_eq!(select(&t, ROOT, 0.0), u(0));
-        assert_eq!(select(&t, ROOT, 0.5), u(0));
-        assert_eq!(select(&t, ROOT, 1.0), u(1));
+        assert_eq!(select(&t, ROOT, 0.0, &Pending::default()), u(0));
+        assert_eq!(select(&t, ROOT, 0.5, &Pending::default()), u(0));
+        assert_eq!(select(&t, ROOT, 1.0, &Pending::default()), u(1));
         assert_eq!(t.greedy(ROOT), Some(u(0)));
     }
 
     #[test]
     fn select_breaks_exact_ties_to_the_lowest_index() {
         // Equal n: score_u = Q_u − c·√(ln 3), the same bonus, so u1 and u2 tie exactly at 1 − 1.048.
-        assert_eq!(select(&root_with(&[1, 1, 1], &[2.0, 1.0, 1.0]), ROOT, 1.0), u(1));
-        assert_eq!(select(&root_with(&[4, 4, 4], &[1.0, 1.0, 1.0]), ROOT, 3.0), u(0));
+        assert_eq!(select(&root_with(&[1, 1, 1], &[2.0, 1.0, 1.0]), ROOT, 1.0, &Pending::default()), u(1));
+        assert_eq!(select(&root_with(&[4, 4, 4], &[1.0, 1.0, 1.0]), ROOT, 3.0, &Pending::default()), u(0));
         // c = 0: the bonus is 0·√(…) = 0 whatever n is, so u1 (n = 2) and u2 (n = 9) tie at 1.
-        assert_eq!(select(&root_with(&[1, 2, 9], &[3.0, 1.0, 1.0]), ROOT, 0.0), u(1));
+        assert_eq!(select(&root_with(&[1, 2, 9], &[3.0, 1.0, 1.0]), ROOT, 0.0, &Pending::default()), u(1));
     }
 
     #[test]
@@ -297,6 +390,7 @@ mod tests {
             dirichlet_e: 1.0,
             condition: Condition::History,
             leaf: LeafSpec::Bayes,
+            batch: 1,
         }
     }
 
@@ -422,5 +516,64 @@ mod tests {
         assert_eq!((tree.edge_n[0], tree.edge_q[0], tree.edge_n[1], tree.edge_q[1]), (1, 7.0, 2, 6.0));
         // Steps: (1 + 3 rollout) + 1 + 1.
         assert_eq!(transitions, 6);
+    }
+
+    /// Batch 3, then 2, on the test model (c = 0, D = 2, J(s0) = 100, J(s1) = 2). Pending
+    /// visits count as tried and pull Q toward the virtual loss (the worst total backed up so
+    /// far); backups apply in index order.
+    #[test]
+    fn a_batch_steers_its_simulations_apart_by_their_pending_visits() {
+        let (prior, grid) = one_cell();
+        let j =
+            JTable { policy: "p".into(), cells: 1, states: 2, value: vec![100.0, 2.0], visits: vec![1, 1], fallback: 0.0, transitions: 0 };
+        let mut spec = spec(2, 5, 0.0);
+        spec.batch = 3;
+        let (tree, transitions, buffer) = grow(&spec, (&prior, &grid), vec![&j], None, 7, &|_| {});
+        // Batch k = 0, 1, 2 (no backup yet, loss 0):
+        //   k = 0: root u0 untried → node 1 (s1), leaf 2. Pending (0, u0).
+        //   k = 1: u0 is pending, so tried: u1 untried → GOAL. Pending (0, u1).
+        //   k = 2: both pending: Q_eff = (0·0 + 0·1)/1 = 0 for both, a tie → u0 → node 1, whose
+        //          u0 is untried → node 3 at depth 2, leaf 2.
+        //   Backups: k0 total 3 → (0,u0) 1, 3; loss 3. k1 total 6 → (0,u1) 1, 6; loss 6.
+        //   k2 total 5 → (1,u0) 1, 4; (0,u0) 2, 4.
+        // Batch k = 3, 4:
+        //   k = 3: root argmin(4, 6) = u0 → node 1: u1 untried → GOAL. Pending (0,u0), (1,u1).
+        //   k = 4: root Q_eff(u0) = (4·2 + 6·1)/3 = 4.67 < 6 → u0 → node 1: Q_eff(u1) =
+        //          (0·0 + 6·1)/1 = 6 > Q(u0) = 4 → u0 → node 3 at depth D, leaf 2. (Without the
+        //          virtual loss (1, u1) would read Q = 0 and be taken again.)
+        //   Backups: k3 total 7 → (1,u1) 1, 6; (0,u0) 3, 5. k4 total 5 → (1,u0) 2, 4; (0,u0) 4, 5.
+        assert_eq!(
+            simulations(&buffer),
+            vec![
+                (vec![[0, 1]], 2.0, 3.0),
+                (vec![[1, 2]], 0.0, 6.0),
+                (vec![[0, 1], [0, 1]], 2.0, 5.0),
+                (vec![[0, 1], [1, 2]], 0.0, 7.0),
+                (vec![[0, 1], [0, 1]], 2.0, 5.0),
+            ]
+        );
+        assert_eq!(tree.edge_n, vec![4, 1, 2, 1, 0, 0, 0, 0, 0, 0]);
+        assert_eq!(tree.edge_q, vec![5.0, 6.0, 4.0, 6.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
+        assert_eq!(transitions, 8);
+    }
+
+    /// Batched rollouts run in parallel, yet the tree, the records and the transition count
+    /// are the same with one thread and with three.
+    #[test]
+    fn a_batched_search_is_the_same_on_any_number_of_threads() {
+        let (prior, grid) = one_cell();
+        let stepper = Policy { name: "stepper".into(), source: PolicySource::Fixed, actions: vec![0, 0] };
+        let mut spec = spec(3, 200, 2.0);
+        spec.batch = 8;
+        let grown = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            pool.install(|| {
+                let (tree, transitions, buffer) = grow(&spec, (&prior, &grid), vec![], Some((&stepper, 5)), 3, &|_| {});
+                (tree.edge_n.clone(), tree.edge_q.clone(), transitions, simulations(&buffer))
+            })
+        };
+        let one = grown(1);
+        assert_eq!(one.3.len(), 200);
+        assert_eq!(one, grown(3));
     }
 }

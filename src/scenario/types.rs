@@ -235,6 +235,20 @@ pub struct TreeSpec {
     pub dirichlet_e: f64,
     pub condition: Condition,
     pub leaf: LeafSpec,
+    /// Simulations that choose their paths one after another (each steering away from the
+    /// paths still pending, by a deterministic virtual loss) before any is backed up, so their
+    /// rollouts run in parallel; backups apply in index order. 1, the default, is the sequential
+    /// search; it is left out of the canonical form, so scenarios without the key hash as before.
+    #[serde(default = "one", skip_serializing_if = "is_one")]
+    pub batch: u32,
+}
+
+fn one() -> u32 {
+    1
+}
+
+fn is_one(n: &u32) -> bool {
+    *n == 1
 }
 
 /// What the outcome counts behind the posterior are conditioned on.

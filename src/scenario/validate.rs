@@ -41,6 +41,8 @@ pub mod limits {
     pub const STEP_CAP: u32 = 100_000;
     /// Depth of a search tree.
     pub const DEPTH: u32 = 100;
+    /// Simulations of a tree that descend before their backups (`trees.<t>.batch`).
+    pub const BATCH: u32 = 65_536;
     /// Re-solves and sweeps of certainty equivalence.
     pub const SWEEPS: u32 = 1_000_000;
     /// Discrete states × actions of a model (the Q tables' size: 16 M entries, 128 MB of f64).
@@ -223,6 +225,7 @@ pub fn validate(s: &Scenario) -> Check {
         known(&format!("{p}.policy_set"), &t.policy_set, "policy set", &sets)?;
         count(&format!("{p}.depth"), t.depth, limits::DEPTH)?;
         count(&format!("{p}.simulations"), t.simulations, limits::EPISODES)?;
+        count(&format!("{p}.batch"), t.batch, limits::BATCH)?;
         if !(t.uct_c.is_finite() && t.uct_c >= 0.0) {
             return Err(Invalid::at(&format!("{p}.uct_c"), "a non-negative constant", t.uct_c.to_string()));
         }

@@ -272,3 +272,9 @@ fn a_fixed_policy_is_a_list_or_rules_not_both_and_rules_need_a_state_grid() {
     );
     assert_names(&e, 35, "fixed_policies.open-left.rules", "a model with a [state_grid]");
 }
+
+#[test]
+fn a_batch_of_no_simulations_is_refused() {
+    let e = check_broken("batch", "[trees.tree-d3]\npolicy_set = \"M\"\n", "[trees.tree-d3]\npolicy_set = \"M\"\nbatch = 0\n");
+    assert_names(&e, 60, "trees.tree-d3.batch", "expected a positive count, found 0");
+}
