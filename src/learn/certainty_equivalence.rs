@@ -74,6 +74,11 @@ impl Update for CertaintyEquivalence {
             self.solve(q);
         }
     }
+
+    /// `transition` only counts; Q changes only at the re-solves.
+    fn frozen_blocks(&self) -> Option<u32> {
+        Some(self.resolve_every)
+    }
 }
 
 #[cfg(test)]

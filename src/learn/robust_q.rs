@@ -6,9 +6,10 @@ use super::certainty_equivalence::CertaintyEquivalence;
 use super::policy::{Policy, PolicySource, greedy_actions};
 use crate::grid;
 use crate::model::{Driver, Model, Step, simulate};
-use crate::record::{RecordExt, Recorder, Stage, Topic};
+use crate::record::{Ordered, RecordExt, Recorder, Stage, Topic};
 use crate::rng::Stream;
 use crate::scenario::{LearnMethod, LearnerSpec, Linear};
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 /// Q(s, u) and the number of updates behind each entry.
@@ -74,6 +75,12 @@ pub trait Update {
     fn transition(&mut self, q: &mut QTable, s: u32, u: u32, cost: f64, outcome: u32, alpha: f64);
     /// After episode `episode` (`last` for the final one).
     fn episode_end(&mut self, _q: &mut QTable, _episode: u32, _last: bool) {}
+    /// `Some(k)` if `transition` never changes the Q values and `episode_end` changes them only
+    /// after episodes k − 1, 2k − 1, …: the episodes of such a block all act on the same Q, so
+    /// they may run in parallel, their transitions applied afterwards in episode order.
+    fn frozen_blocks(&self) -> Option<u32> {
+        None
+    }
 }
 
 /// Plain robust Q-learning: Q(s,u) += α (cost + min_u' Q(s',u') − Q(s,u)), no bootstrap past a
@@ -94,7 +101,14 @@ pub type Tick<'a> = &'a (dyn Fn(u64) + Sync);
 
 /// Runs the learner `name`: plain Q-learning or certainty equivalence, per its `method`.
 /// `tick(1)` after every episode.
-pub fn learn<M: Model>(model: &M, name: &str, spec: &LearnerSpec, seed: u64, rec: &mut impl Recorder, tick: Tick<'_>) -> LearnOutput {
+pub fn learn<M: Model>(
+    model: &M,
+    name: &str,
+    spec: &LearnerSpec,
+    seed: u64,
+    rec: &mut (impl Recorder + Send),
+    tick: Tick<'_>,
+) -> LearnOutput {
     let (source, update): (PolicySource, Box<dyn Update>) = match &spec.method {
         LearnMethod::Q => (PolicySource::RobustQ, Box::new(TemporalDifference)),
         LearnMethod::Ce { resolve_every, max_sweeps, tolerance } => {
@@ -112,6 +126,11 @@ struct Episodes<'a> {
     tick: Tick<'a>,
 }
 
+/// ε-greedy on `q`: a uniform action with probability ε, else the greedy one.
+fn choose(q: &QTable, epsilon: f64, s: u32, rng: &mut Stream) -> u32 {
+    if rng.bernoulli(epsilon) { rng.below(q.actions) } else { q.best_action(s) }
+}
+
 /// ε-greedy on the current Q, updating it after every transition (and logging it).
 struct Explorer<'a, R: Recorder> {
     q: &'a mut QTable,
@@ -127,7 +146,7 @@ struct Explorer<'a, R: Recorder> {
 
 impl<M: Model, R: Recorder> Driver<M> for Explorer<'_, R> {
     fn act(&mut self, _model: &M, s: u32, _x: &M::State, rng: &mut Stream) -> u32 {
-        if rng.bernoulli(self.epsilon) { rng.below(self.q.actions) } else { self.q.best_action(s) }
+        choose(self.q, self.epsilon, s, rng)
     }
 
     fn after(&mut self, step: &Step<'_, M::State>) {
@@ -137,13 +156,41 @@ impl<M: Model, R: Recorder> Driver<M> for Explorer<'_, R> {
     }
 }
 
+/// One transition as an update sees it: (s, u, cost, outcome).
+type Seen = (u32, u32, f64, u32);
+
+/// ε-greedy on a Q that stays fixed for the episode (a frozen block): keeps the transitions
+/// for the update instead of applying them (and logs them).
+struct FrozenExplorer<'a, R: Recorder> {
+    q: &'a QTable,
+    epsilon: f64,
+    episode: u32,
+    theta: f64,
+    seen: Vec<Seen>,
+    topic: &'a Topic,
+    rec: &'a mut R,
+}
+
+impl<M: Model, R: Recorder> Driver<M> for FrozenExplorer<'_, R> {
+    fn act(&mut self, _model: &M, s: u32, _x: &M::State, rng: &mut Stream) -> u32 {
+        choose(self.q, self.epsilon, s, rng)
+    }
+
+    fn after(&mut self, step: &Step<'_, M::State>) {
+        self.seen.push((step.s, step.action, step.transition.cost, step.outcome));
+        self.rec.record_with(self.topic, || step.record(self.episode, self.theta));
+    }
+}
+
 /// The learners' episodes. Episode `k` uses its own stream (seed, "learn", name, k); θ from the
-/// learner's belief, a start from the model, ε-greedy on the current Q. The episodes run in
-/// order because each reads the Q table the previous ones left.
+/// learner's belief, a start from the model, ε-greedy on the current Q. Plain Q-learning runs
+/// them in order, because each reads the Q table the previous ones left; an update with frozen
+/// blocks (certainty equivalence) runs each block's episodes in parallel by index and applies
+/// their transitions in episode order, which is the sequential result bit for bit.
 fn explore<M: Model>(
     model: &M,
     job: Episodes<'_>,
-    rec: &mut impl Recorder,
+    rec: &mut (impl Recorder + Send),
     source: PolicySource,
     mut update: Box<dyn Update + '_>,
 ) -> LearnOutput {
@@ -151,28 +198,125 @@ fn explore<M: Model>(
     let mut q = QTable::new(model.num_states(), model.actions().len() as u32);
     let mut transitions = 0u64;
     let (transition_topic, episode_topic) = (Topic::transition(Stage::Learn, name), Topic::episode(Stage::Learn, name));
-    for episode in 0..spec.episodes {
+    let start = |episode: u32| {
         let mut rng = Stream::derive(seed, "learn", name, u64::from(episode));
         let theta = grid::sample(&spec.belief, &mut rng);
-        let start = model.initial(spec.initial, theta, &mut rng);
-        let mut explorer = Explorer {
-            q: &mut q,
-            update: update.as_mut(),
-            epsilon: lerp(&spec.epsilon, episode, spec.episodes),
-            alpha: lerp(&spec.alpha, episode, spec.episodes),
-            episode,
-            theta,
-            transitions: 0,
-            topic: &transition_topic,
-            rec,
-        };
-        let ending = simulate(model, theta, start, spec.step_cap, &mut rng, &mut explorer);
-        transitions += explorer.transitions;
-        update.episode_end(&mut q, episode, episode + 1 == spec.episodes);
-        tick(1);
-        rec.record_with(&episode_topic, || ending.record(episode, theta));
-        rec.boundary();
+        let x = model.initial(spec.initial, theta, &mut rng);
+        (rng, theta, x)
+    };
+    let block = update.frozen_blocks().unwrap_or(1).max(1);
+    for first in (0..spec.episodes).step_by(block as usize) {
+        let last = spec.episodes.min(first.saturating_add(block));
+        if block == 1 {
+            let episode = first;
+            let (mut rng, theta, x) = start(episode);
+            let mut explorer = Explorer {
+                q: &mut q,
+                update: update.as_mut(),
+                epsilon: lerp(&spec.epsilon, episode, spec.episodes),
+                alpha: lerp(&spec.alpha, episode, spec.episodes),
+                episode,
+                theta,
+                transitions: 0,
+                topic: &transition_topic,
+                rec,
+            };
+            let ending = simulate(model, theta, x, spec.step_cap, &mut rng, &mut explorer);
+            transitions += explorer.transitions;
+            update.episode_end(&mut q, episode, episode + 1 == spec.episodes);
+            tick(1);
+            rec.record_with(&episode_topic, || ending.record(episode, theta));
+            rec.boundary();
+            continue;
+        }
+        let ordered = Ordered::new(rec, (last - first) as usize);
+        let seen: Vec<Vec<Seen>> = (first..last)
+            .into_par_iter()
+            .map(|episode| {
+                let mut lane = ordered.lane((episode - first) as usize);
+                let (mut rng, theta, x) = start(episode);
+                let mut explorer = FrozenExplorer {
+                    q: &q,
+                    epsilon: lerp(&spec.epsilon, episode, spec.episodes),
+                    episode,
+                    theta,
+                    seen: Vec::new(),
+                    topic: &transition_topic,
+                    rec: &mut lane,
+                };
+                let ending = simulate(model, theta, x, spec.step_cap, &mut rng, &mut explorer);
+                let seen = explorer.seen;
+                tick(1);
+                lane.record_with(&episode_topic, || ending.record(episode, theta));
+                lane.boundary();
+                seen
+            })
+            .collect();
+        drop(ordered);
+        for (episode, seen) in (first..last).zip(seen) {
+            let alpha = lerp(&spec.alpha, episode, spec.episodes);
+            transitions += seen.len() as u64;
+            for (s, u, cost, outcome) in seen {
+                update.transition(&mut q, s, u, cost, outcome, alpha);
+            }
+            update.episode_end(&mut q, episode, episode + 1 == spec.episodes);
+        }
     }
     let policy = Policy { name: name.to_string(), source, actions: greedy_actions(&q) };
     LearnOutput { q, policy, transitions }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::Tiger;
+    use crate::record::{Buffer, Level};
+    use crate::scenario::{Costs, Initial, Prior};
+
+    /// Certainty equivalence without frozen blocks: the episode-by-episode loop.
+    struct OneByOne(CertaintyEquivalence);
+
+    impl Update for OneByOne {
+        fn transition(&mut self, q: &mut QTable, s: u32, u: u32, cost: f64, outcome: u32, alpha: f64) {
+            self.0.transition(q, s, u, cost, outcome, alpha);
+        }
+        fn episode_end(&mut self, q: &mut QTable, episode: u32, last: bool) {
+            self.0.episode_end(q, episode, last);
+        }
+    }
+
+    /// Frozen blocks run in parallel (1 and 3 threads) and give the episode-by-episode Q
+    /// table, policy, transition count and every record, bit for bit (a block size that does
+    /// not divide the episode count included). Costs are not integers, so the order of the float
+    /// sums shows.
+    #[test]
+    fn frozen_blocks_in_parallel_are_the_sequential_learner_bit_for_bit() {
+        let model = Tiger::new(0.85, &Costs { step: 0.1, goal: -9.7, outside: 100.3 });
+        let spec = LearnerSpec {
+            belief: Prior::Uniform { low: 0.0, high: 1.0 },
+            initial: Initial::Start,
+            episodes: 1000,
+            step_cap: 20,
+            epsilon: Linear { start: 0.3, end: 0.05 },
+            alpha: Linear { start: 0.1, end: 0.1 },
+            method: LearnMethod::Ce { resolve_every: 64, max_sweeps: 50, tolerance: 1e-9 },
+        };
+        let run = |make: &(dyn Fn() -> Box<dyn Update> + Sync), threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            pool.install(|| {
+                let mut buffer = Buffer::new(Level::Full);
+                let job = Episodes { name: "ce", spec: &spec, seed: 11, tick: &|_| {} };
+                let out = explore(&model, job, &mut buffer, PolicySource::RobustCe, make());
+                (out, buffer.messages)
+            })
+        };
+        let ce = || CertaintyEquivalence::new(64, 50, 1e-9);
+        let (sequential, records) = run(&|| Box::new(OneByOne(ce())), 1);
+        assert!(sequential.q.updates.iter().sum::<u32>() > 1000, "the learner saw transitions");
+        for threads in [1, 3] {
+            let (blocked, blocked_records) = run(&|| Box::new(ce()), threads);
+            assert_eq!(blocked, sequential, "{threads} threads");
+            assert!(blocked_records == records, "{threads} threads: the records differ");
+        }
+    }
 }
