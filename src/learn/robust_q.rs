@@ -131,17 +131,28 @@ fn choose(q: &QTable, epsilon: f64, s: u32, rng: &mut Stream) -> u32 {
     if rng.bernoulli(epsilon) { rng.below(q.actions) } else { q.best_action(s) }
 }
 
+/// Where an episode's transitions are logged.
+struct EpisodeLog<'a, R: Recorder> {
+    episode: u32,
+    theta: f64,
+    topic: &'a Topic,
+    rec: &'a mut R,
+}
+
+impl<R: Recorder> EpisodeLog<'_, R> {
+    fn transition<S: serde::Serialize>(&mut self, step: &Step<'_, S>) {
+        self.rec.record_with(self.topic, || step.record(self.episode, self.theta));
+    }
+}
+
 /// ε-greedy on the current Q, updating it after every transition (and logging it).
 struct Explorer<'a, R: Recorder> {
     q: &'a mut QTable,
     update: &'a mut dyn Update,
     epsilon: f64,
     alpha: f64,
-    episode: u32,
-    theta: f64,
     transitions: u64,
-    topic: &'a Topic,
-    rec: &'a mut R,
+    log: EpisodeLog<'a, R>,
 }
 
 impl<M: Model, R: Recorder> Driver<M> for Explorer<'_, R> {
@@ -152,7 +163,7 @@ impl<M: Model, R: Recorder> Driver<M> for Explorer<'_, R> {
     fn after(&mut self, step: &Step<'_, M::State>) {
         self.update.transition(self.q, step.s, step.action, step.transition.cost, step.outcome, self.alpha);
         self.transitions += 1;
-        self.rec.record_with(self.topic, || step.record(self.episode, self.theta));
+        self.log.transition(step);
     }
 }
 
@@ -164,11 +175,8 @@ type Seen = (u32, u32, f64, u32);
 struct FrozenExplorer<'a, R: Recorder> {
     q: &'a QTable,
     epsilon: f64,
-    episode: u32,
-    theta: f64,
     seen: Vec<Seen>,
-    topic: &'a Topic,
-    rec: &'a mut R,
+    log: EpisodeLog<'a, R>,
 }
 
 impl<M: Model, R: Recorder> Driver<M> for FrozenExplorer<'_, R> {
@@ -178,7 +186,7 @@ impl<M: Model, R: Recorder> Driver<M> for FrozenExplorer<'_, R> {
 
     fn after(&mut self, step: &Step<'_, M::State>) {
         self.seen.push((step.s, step.action, step.transition.cost, step.outcome));
-        self.rec.record_with(self.topic, || step.record(self.episode, self.theta));
+        self.log.transition(step);
     }
 }
 
@@ -215,11 +223,8 @@ fn explore<M: Model>(
                 update: update.as_mut(),
                 epsilon: lerp(&spec.epsilon, episode, spec.episodes),
                 alpha: lerp(&spec.alpha, episode, spec.episodes),
-                episode,
-                theta,
                 transitions: 0,
-                topic: &transition_topic,
-                rec,
+                log: EpisodeLog { episode, theta, topic: &transition_topic, rec },
             };
             let ending = simulate(model, theta, x, spec.step_cap, &mut rng, &mut explorer);
             transitions += explorer.transitions;
@@ -238,11 +243,8 @@ fn explore<M: Model>(
                 let mut explorer = FrozenExplorer {
                     q: &q,
                     epsilon: lerp(&spec.epsilon, episode, spec.episodes),
-                    episode,
-                    theta,
                     seen: Vec::new(),
-                    topic: &transition_topic,
-                    rec: &mut lane,
+                    log: EpisodeLog { episode, theta, topic: &transition_topic, rec: &mut lane },
                 };
                 let ending = simulate(model, theta, x, spec.step_cap, &mut rng, &mut explorer);
                 let seen = explorer.seen;

@@ -421,6 +421,18 @@ mod tests {
         buffer.records::<SimulationRecord>(&Topic::simulation("t")).into_iter().map(|s| (s.path, s.leaf_value, s.total)).collect()
     }
 
+    /// (path, leaf, total) of the five simulations worked out by hand below, sequential and in
+    /// batches alike (on this model the pending visits steer the batches onto the same paths).
+    fn five_on_the_line() -> Vec<(Vec<[u32; 2]>, f64, f64)> {
+        vec![
+            (vec![[0, 1]], 2.0, 3.0),
+            (vec![[1, 2]], 0.0, 6.0),
+            (vec![[0, 1], [0, 1]], 2.0, 5.0),
+            (vec![[0, 1], [1, 2]], 0.0, 7.0),
+            (vec![[0, 1], [0, 1]], 2.0, 5.0),
+        ]
+    }
+
     #[test]
     fn search_backs_the_running_mean_of_the_cost_to_go_up_the_path() {
         let (prior, grid) = one_cell();
@@ -445,16 +457,7 @@ mod tests {
         // k = 4: root argmin(5, 6) = u0 → node 1, argmin(4, 6) = u0 → node 3 (old) at depth D:
         //        leaf J(s1) = 2, not expanded. (1, u0): total 4, n 2, q = 4 + (4 − 4)/2 = 4.
         //        (0, u0): total 5, n 4, q = 5 + (5 − 5)/4 = 5.
-        assert_eq!(
-            simulations(&buffer),
-            vec![
-                (vec![[0, 1]], 2.0, 3.0),
-                (vec![[1, 2]], 0.0, 6.0),
-                (vec![[0, 1], [0, 1]], 2.0, 5.0),
-                (vec![[0, 1], [1, 2]], 0.0, 7.0),
-                (vec![[0, 1], [0, 1]], 2.0, 5.0),
-            ]
-        );
+        assert_eq!(simulations(&buffer), five_on_the_line());
         assert_eq!(tree.len(), 5);
         assert_eq!(tree.path(NodeId(3)), vec![(u(0), o(1)), (u(0), o(1))]);
         assert_eq!(tree.path(NodeId(4)), vec![(u(0), o(1)), (u(1), o(2))]);
@@ -542,16 +545,7 @@ mod tests {
         //          (0·0 + 6·1)/1 = 6 > Q(u0) = 4 → u0 → node 3 at depth D, leaf 2. (Without the
         //          virtual loss (1, u1) would read Q = 0 and be taken again.)
         //   Backups: k3 total 7 → (1,u1) 1, 6; (0,u0) 3, 5. k4 total 5 → (1,u0) 2, 4; (0,u0) 4, 5.
-        assert_eq!(
-            simulations(&buffer),
-            vec![
-                (vec![[0, 1]], 2.0, 3.0),
-                (vec![[1, 2]], 0.0, 6.0),
-                (vec![[0, 1], [0, 1]], 2.0, 5.0),
-                (vec![[0, 1], [1, 2]], 0.0, 7.0),
-                (vec![[0, 1], [0, 1]], 2.0, 5.0),
-            ]
-        );
+        assert_eq!(simulations(&buffer), five_on_the_line());
         assert_eq!(tree.edge_n, vec![4, 1, 2, 1, 0, 0, 0, 0, 0, 0]);
         assert_eq!(tree.edge_q, vec![5.0, 6.0, 4.0, 6.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
         assert_eq!(transitions, 8);
