@@ -19,6 +19,11 @@ fn workload(m: &PegInHole) -> Vec<(f64, PegState, u32)> {
 /// Physics steps, transitions and seconds of one pass over `work`, for the clear and the other
 /// transitions.
 fn split(m: &PegInHole, work: &[(f64, PegState, u32)]) {
+    // One untimed pass first: the first pass of a process is up to twice as slow per step
+    // (caches, allocator, clock ramp), which made this printout disagree with criterion's.
+    for (theta, x, action) in work {
+        std::hint::black_box(m.settle_fresh(*theta, x, *action));
+    }
     let mut totals = [(0u64, 0u64, 0.0f64); 2];
     for (theta, x, action) in work {
         let start = Instant::now();
