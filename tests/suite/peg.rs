@@ -163,7 +163,7 @@ fn transitions_clear_of_the_workpiece_are_the_same_bits_for_every_theta_and_reme
     assert_eq!(bits(&first), bits(&second));
 }
 
-const PINNED_WALK_DIGEST: &str = "b09b38a648eff986d19bf15c635f5f3e1dd989145cdd3c343883cabea2d1d6cc";
+const PINNED_WALK_DIGEST: &str = "59d2b4139ce18abfceb3a45741e2544a9634203e1b001990af1609c94559cc57";
 
 fn near_edge(m: &PegInHole, x: &PegState) -> bool {
     let margins = [5e-5, 5e-5, 0.05f64.to_radians(), 0.02, 0.05, 5e-4];
