@@ -33,9 +33,9 @@ pub struct SearchInput<'a, M: Model> {
 }
 
 /// Visits of the simulations of a batch that have descended but are not backed up yet, per
-/// edge, and the cost such a visit stands for: the worst simulation total backed up so far in
-/// this tree (a deterministic virtual loss, in the tree's own cost scale). Empty for a batch of
-/// one, whose search is the sequential one bit for bit.
+/// edge, and the value an edge reads while its only visits are pending: the worst simulation
+/// total backed up so far in this tree (a deterministic virtual loss, in the tree's own cost
+/// scale). Empty for a batch of one, whose search is the sequential one bit for bit.
 #[derive(Default)]
 struct Pending {
     visits: Vec<u32>,
@@ -62,8 +62,14 @@ impl Pending {
 }
 
 /// UCT's choice at `node`: an untried action first (lowest index), else
-/// argmin Q − c·√(ln N / n), lowest index on ties. Pending visits count as tried, add to n and
-/// N, and pull Q toward the virtual loss; an edge without them reads exactly as sequential UCT.
+/// argmin Q − c·√(ln N / n), lowest index on ties. Pending visits count as tried and add to n
+/// and N; an edge whose visits are all pending reads the virtual loss as Q. An edge without
+/// pending visits reads exactly as in sequential UCT.
+///
+/// (The first rule pulled Q toward the virtual loss on every pending edge — the classic virtual
+/// loss. On the peg, whose worst total is an outside failure ≈ 1e5, one pending visit made the
+/// best edge look failed, and the `quick` BAMCP row lost all its successes at B ≥ 2;
+/// docs/throughput.md.)
 fn select(tree: &Tree, node: NodeId, c: f64, pending: &Pending) -> Action {
     let e = tree.edge(node, Action(0));
     let actions = tree.actions as usize;
@@ -75,11 +81,10 @@ fn select(tree: &Tree, node: NodeId, c: f64, pending: &Pending) -> Action {
     let mut best = (0u32, f64::INFINITY);
     for u in 0..actions {
         let virtual_visits = pending.at(e + u);
-        let q = if virtual_visits == 0 {
-            tree.edge_q[e + u]
-        } else {
-            (tree.edge_q[e + u] * f64::from(tree.edge_n[e + u]) + pending.loss * f64::from(virtual_visits)) / f64::from(n(u))
-        };
+        // A pending visit only adds to n (its edge keeps its own Q, so the batch spreads by the
+        // exploration bonus alone); an edge whose only visits are pending has no Q yet and reads
+        // the virtual loss, so the batch tries the other untried edges first.
+        let q = if virtual_visits > 0 && tree.edge_n[e + u] == 0 { pending.loss } else { tree.edge_q[e + u] };
         let score = q - c * (log_n / f64::from(n(u))).sqrt();
         if score < best.1 {
             best = (u as u32, score);
@@ -303,6 +308,23 @@ mod tests {
     }
 
     #[test]
+    fn a_pending_visit_keeps_its_edges_own_q_and_an_edge_with_only_pending_visits_reads_the_loss() {
+        let pending = |visits: Vec<u32>| Pending { visits, loss: 100.0 };
+        // c = 0: u0 (Q 4, one visit pending) against u1 (Q 4.5). The pending visit leaves u0's Q
+        // at 4, so u0 is taken again; pulling Q toward the loss would read (2·4 + 100)/3 = 36.
+        let t = root_with(&[2, 1], &[4.0, 4.5]);
+        assert_eq!(select(&t, ROOT, 0.0, &pending(vec![1, 0])), u(0));
+        // ...but its bonus shrinks, which spreads the batch: at c = 1.5, without the pending visit
+        // u0 scores 4 − 1.5·√(ln 3 / 2) = 2.888 against u1's 4.5 − 1.5·√(ln 3) = 2.928; with
+        // it, u0 4 − 1.5·√(ln 4 / 3) = 2.980 against u1 4.5 − 1.5·√(ln 4) = 2.734.
+        assert_eq!(select(&t, ROOT, 1.5, &Pending::default()), u(0));
+        assert_eq!(select(&t, ROOT, 1.5, &pending(vec![1, 0])), u(1));
+        // u1 has no visit but a pending one: tried, and its Q is the loss, so u0 is taken.
+        let t = root_with(&[2, 0], &[4.0, 0.0]);
+        assert_eq!(select(&t, ROOT, 0.0, &pending(vec![0, 1])), u(0));
+    }
+
+    #[test]
     fn count_adds_one_to_the_edge_total_and_the_childs_arrivals_per_cell() {
         // 2 actions, 3 cells, 2 running states (outcome 2 = GOAL); the root is in s1.
         let mut t = Tree::new(2, 3, 2, 3, 1.0, Condition::History, o(1));
@@ -522,8 +544,8 @@ mod tests {
     }
 
     /// Batch 3, then 2, on the test model (c = 0, D = 2, J(s0) = 100, J(s1) = 2). Pending
-    /// visits count as tried and pull Q toward the virtual loss (the worst total backed up so
-    /// far); backups apply in index order.
+    /// visits count as tried; an edge with no other visits reads the virtual loss (the worst
+    /// total backed up so far); backups apply in index order.
     #[test]
     fn a_batch_steers_its_simulations_apart_by_their_pending_visits() {
         let (prior, grid) = one_cell();
@@ -541,9 +563,9 @@ mod tests {
         //   k2 total 5 → (1,u0) 1, 4; (0,u0) 2, 4.
         // Batch k = 3, 4:
         //   k = 3: root argmin(4, 6) = u0 → node 1: u1 untried → GOAL. Pending (0,u0), (1,u1).
-        //   k = 4: root Q_eff(u0) = (4·2 + 6·1)/3 = 4.67 < 6 → u0 → node 1: Q_eff(u1) =
-        //          (0·0 + 6·1)/1 = 6 > Q(u0) = 4 → u0 → node 3 at depth D, leaf 2. (Without the
-        //          virtual loss (1, u1) would read Q = 0 and be taken again.)
+        //   k = 4: root u0 keeps its own Q, 4 < 6 → u0 → node 1: (1, u1) has only a pending
+        //          visit, so it reads the loss, 6 > Q(u0) = 4 → u0 → node 3 at depth D, leaf 2.
+        //          (Without the virtual loss (1, u1) would read Q = 0 and be taken again.)
         //   Backups: k3 total 7 → (1,u1) 1, 6; (0,u0) 3, 5. k4 total 5 → (1,u0) 2, 4; (0,u0) 4, 5.
         assert_eq!(simulations(&buffer), five_on_the_line());
         assert_eq!(tree.edge_n, vec![4, 1, 2, 1, 0, 0, 0, 0, 0, 0]);
