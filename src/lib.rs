@@ -42,6 +42,11 @@ pub fn load_scenario_str(text: &str, label: &str, profile: Option<&str>) -> Resu
     scenario::load_str(text, label, profile, &model::check)
 }
 
+/// Like [`load_scenario_str`], then `overrides` (`KEY=VALUE`, as `--set` takes them) over the profile.
+pub fn load_scenario_str_with(text: &str, label: &str, profile: Option<&str>, overrides: &[String]) -> Result<Scenario> {
+    scenario::load_str_with(text, label, profile, overrides, &model::check)
+}
+
 /// Runs every stage of a scenario with its model.
 pub fn run_scenario(
     scenario: &Scenario,

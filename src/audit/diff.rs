@@ -169,15 +169,17 @@ fn flatten(prefix: &str, v: &toml::Value, out: &mut BTreeMap<String, String>) {
     }
 }
 
+/// Every setting of a resolved scenario, by dotted key, as TOML text.
+pub fn settings(s: &Scenario) -> BTreeMap<String, String> {
+    let mut m = BTreeMap::new();
+    if let Ok(v) = s.to_toml().parse::<toml::Table>() {
+        flatten("", &toml::Value::Table(v), &mut m);
+    }
+    m
+}
+
 pub(crate) fn scenario_changes(a: &Scenario, b: &Scenario) -> Vec<KeyChange> {
-    let table = |s: &Scenario| {
-        let mut m = BTreeMap::new();
-        if let Ok(v) = s.to_toml().parse::<toml::Table>() {
-            flatten("", &toml::Value::Table(v), &mut m);
-        }
-        m
-    };
-    let (ta, tb) = (table(a), table(b));
+    let (ta, tb) = (settings(a), settings(b));
     let mut keys: Vec<&String> = ta.keys().chain(tb.keys()).collect();
     keys.sort();
     keys.dedup();

@@ -2,6 +2,7 @@
 //! no algorithm code lives here.
 
 mod check;
+mod compare;
 mod diff;
 mod progress;
 mod recover;
@@ -44,8 +45,10 @@ enum Command {
     Diff(diff::DiffArgs),
     /// Show a logged search tree: N, Q per action, posterior over θ cells, the leaf's choice.
     Tree(tree::TreeArgs),
-    /// Table 1 and Figure 2 from a run file (rewrites table1.md and figure2.* beside it).
+    /// Table 1, Figure 2 and report.html (figures, timings, a tree explorer) from a run file, written beside it.
     Report(report::ReportArgs),
+    /// Several runs' Table 1 rows side by side, headed by the settings in which they differ (a sweep's summary).
+    Compare(compare::CompareArgs),
     /// Figure 1: the peg's trajectory over the workpiece for a few θ (SVG and PNG).
     Render(render::RenderArgs),
     /// A valid run file from a killed run's `.part` file: every complete record, re-indexed.
@@ -61,6 +64,7 @@ pub fn main() -> ExitCode {
         Command::Tree(args) => tree::tree(args),
         Command::Replay(args) => replay::replay(args),
         Command::Diff(args) => diff::diff(args),
+        Command::Compare(args) => compare::compare(args),
         Command::Report(args) => report::report(args),
         Command::Render(args) => render::render(args),
         Command::Recover(args) => recover::recover(args),
@@ -87,12 +91,12 @@ fn scenario_text(path: Option<&std::path::Path>) -> crate::Result<String> {
     }
 }
 
-/// Loads the named scenario file, or the embedded default.
-fn load(path: Option<&std::path::Path>, profile: Option<&str>) -> crate::Result<crate::Scenario> {
-    match path {
-        Some(p) => crate::load_scenario(p, profile),
-        None => crate::load_scenario_str(DEFAULT_SCENARIO, DEFAULT_SCENARIO_LABEL, profile),
-    }
+/// Loads the named scenario file, or the embedded default, under `profile` and then the
+/// `--set` overrides.
+fn load(path: Option<&std::path::Path>, profile: Option<&str>, overrides: &[String]) -> crate::Result<crate::Scenario> {
+    let text = scenario_text(path)?;
+    let label = path.map_or_else(|| DEFAULT_SCENARIO_LABEL.to_string(), |p| p.display().to_string());
+    crate::load_scenario_str_with(&text, &label, profile, overrides)
 }
 
 /// The most worker threads a command accepts: far above any useful count on one machine, far

@@ -54,7 +54,7 @@ pub fn render(args: RenderArgs) -> Result<()> {
     let scenario = match (&args.scenario, &log) {
         (Some(path), _) => crate::load_scenario(path, None)?,
         (None, Some(log)) => log.scenario()?,
-        (None, None) => super::load(None, None)?,
+        (None, None) => super::load(None, None, &[])?,
     };
     let model = peg_model(&scenario)?;
     let policy = match (args.policy.as_str(), &log) {

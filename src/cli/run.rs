@@ -16,6 +16,11 @@ pub struct RunArgs {
     /// Budget profile (ci, quick, paper); default: `quick` if the file has it.
     #[arg(long)]
     profile: Option<String>,
+    /// Override one value after the profile, e.g. `--set trees.p4-M1.uct_c=2000 --set seed=7`
+    /// (KEY a dotted path as in a profile, VALUE a TOML value; repeatable, later ones win). The
+    /// resolved scenario, its digest and the log's metadata include it.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    overrides: Vec<String>,
     /// Run directory; default: runs/<scenario>-<profile>-<seed>.
     #[arg(long)]
     out: Option<PathBuf>,
@@ -42,7 +47,7 @@ pub struct RunArgs {
 pub fn run(args: RunArgs) -> Result<()> {
     let text = super::scenario_text(args.scenario.as_deref())?;
     let profile = args.profile.clone().or_else(|| declared_profiles(&text).contains(&"quick".to_string()).then(|| "quick".to_string()));
-    let scenario = super::load(args.scenario.as_deref(), profile.as_deref())?;
+    let scenario = super::load(args.scenario.as_deref(), profile.as_deref(), &args.overrides)?;
     let profile_name = profile.unwrap_or_else(|| "base".into());
     let level = args.log.0;
     let reused = match &args.reuse {

@@ -2,6 +2,7 @@
 //! views of logged trees. Nothing
 //! here recomputes a result; it formats what the stages produced (or what the log holds).
 
+mod compare;
 mod figure1;
 mod figure2;
 mod files;
@@ -15,6 +16,7 @@ mod svg;
 mod table1;
 mod tree_view;
 
+pub use compare::{Column, Comparison, comparison_md};
 pub use figure1::{Panel, figure1_svg};
 pub use figure2::{PALETTE, Series, figure2_svg, parse_colour};
 pub use files::{figure2_series, table_rows, write_atomic, write_atomic_bytes, write_figure, write_run_dir};

@@ -50,6 +50,19 @@ pub fn declared_profiles(text: &str) -> Vec<String> {
 
 /// Like [`load_file`] for text already in memory; `file` labels error messages.
 pub fn load_str(text: &str, file: &str, profile: Option<&str>, check: &ModelCheck) -> Result<Scenario> {
+    load_str_with(text, file, profile, &[], check)
+}
+
+/// The first element of a failure's path when it lies in a `--set` override; the second is the
+/// override's index.
+const SET: &str = "--set";
+
+/// Like [`load_str`], then `overrides` (`KEY=VALUE`, as on the command line: KEY a dotted path
+/// as in a profile, VALUE a TOML value) applied in order over the profile. An override obeys a
+/// profile's rules — it may only change a key the base sets, to a value of the same type — and
+/// the resolved scenario, its digest and a run's metadata include it. A failure it causes names
+/// the override, not a line of the file.
+pub fn load_str_with(text: &str, file: &str, profile: Option<&str>, overrides: &[String], check: &ModelCheck) -> Result<Scenario> {
     let index = SpanIndex::new(text);
     // Typed first: unknown keys and wrong types in the base come back with exact spans.
     toml::from_str::<Scenario>(text).map_err(|e| from_toml(&e, file, &index))?;
@@ -66,6 +79,11 @@ pub fn load_str(text: &str, file: &str, profile: Option<&str>, check: &ModelChec
         let mut path = vec![PROFILES_KEY.to_string(), name.to_string()];
         overlay(&mut merged, table, &mut path, &mut overridden).map_err(|bad| bad.locate(file, &index))?;
     }
+    for (i, arg) in overrides.iter().enumerate() {
+        let table = parse_override(arg)?;
+        let mut path = vec![SET.to_string(), i.to_string()];
+        overlay(&mut merged, &table, &mut path, &mut overridden).map_err(|bad| bad.locate_in(file, &index, overrides))?;
+    }
     // The profiles themselves must parse as scenarios-in-part: check every one's shape, so a
     // typo in `paper` is caught while running `ci`.
     if let Some(Value::Table(all)) = &profiles {
@@ -79,7 +97,8 @@ pub fn load_str(text: &str, file: &str, profile: Option<&str>, check: &ModelChec
         }
     }
     // TOML can spell `nan` and `inf`; no number of a scenario may be either.
-    finite_numbers(&Value::Table(merged.clone()), &mut Vec::new()).map_err(|bad| relocate(bad, &overridden).locate(file, &index))?;
+    finite_numbers(&Value::Table(merged.clone()), &mut Vec::new())
+        .map_err(|bad| relocate(bad, &overridden).locate_in(file, &index, overrides))?;
     // Re-read the merged document as text so a type error introduced by a profile comes back
     // with a span, hence a field path, which then points at the profile's line.
     let merged_text = toml::to_string(&merged).expect("a TOML table always serialises");
@@ -88,10 +107,10 @@ pub fn load_str(text: &str, file: &str, profile: Option<&str>, check: &ModelChec
         let path: Vec<String> = merged_index.path_at(&e.span().unwrap_or(0..0)).split('.').map(String::from).collect();
         let (found, expected) = split_message(e.message());
         let bad = Invalid::new(path, expected, found);
-        relocate(bad, &overridden).locate(file, &index)
+        relocate(bad, &overridden).locate_in(file, &index, overrides)
     })?;
     scenario.profiles.clear();
-    validate(&scenario).and_then(|()| check(&scenario)).map_err(|bad| relocate(bad, &overridden).locate(file, &index))?;
+    validate(&scenario).and_then(|()| check(&scenario)).map_err(|bad| relocate(bad, &overridden).locate_in(file, &index, overrides))?;
     Ok(scenario)
 }
 
@@ -115,12 +134,32 @@ fn finite_numbers(value: &Value, path: &mut Vec<String>) -> Result<(), Invalid> 
     }
 }
 
-/// Points a failure in an overridden field at the profile line that set it. A failure in a
+/// One `--set KEY=VALUE` as the table a profile would hold: `trees.p4-M1.uct_c=2000` reads as
+/// the TOML line `trees.p4-M1.uct_c = 2000`.
+fn parse_override(arg: &str) -> Result<Table> {
+    let usage = |found: String| {
+        Error::Usage(format!(
+            "--set {arg}: expected KEY=VALUE, KEY a dotted path as in a profile (trees.p4-M1.uct_c) and VALUE a TOML value (2000, \"text\", [1, 2]); found {found}"
+        ))
+    };
+    let (key, value) = arg.split_once('=').ok_or_else(|| usage("no `=`".into()))?;
+    if key.trim().is_empty() || value.trim().is_empty() {
+        return Err(usage("an empty KEY or VALUE".into()));
+    }
+    // One line, so an override is one key: a newline would let VALUE smuggle in more keys.
+    if arg.contains(['\n', '\r']) {
+        return Err(usage("a line break".into()));
+    }
+    toml::from_str::<Table>(&format!("{key} = {value}")).map_err(|e| usage(e.message().trim().to_string()))
+}
+
+/// Points a failure in an overridden field at the profile line (or `--set`) that set it; the
+/// latest override of a field is the one that counts. A failure in a
 /// tagged table (`model`, a prior, a leaf, a method) whose `kind` a profile changed is the
 /// profile's too: the base's keys were right for the base's kind, so it points at the `kind`
 /// line of the profile.
 fn relocate(bad: Invalid, overridden: &[Vec<String>]) -> Invalid {
-    if let Some(o) = overridden.iter().find(|o| bad.path.starts_with(&o[2..])) {
+    if let Some(o) = overridden.iter().rev().find(|o| bad.path.starts_with(&o[2..])) {
         let mut path = o[..2].to_vec();
         path.extend_from_slice(&bad.path);
         return Invalid { path, ..bad };
@@ -128,7 +167,7 @@ fn relocate(bad: Invalid, overridden: &[Vec<String>]) -> Invalid {
     let retagged = overridden
         .iter()
         .filter(|o| o.len() > 2 && o.last().is_some_and(|k| k == "kind") && bad.path.starts_with(&o[2..o.len() - 1]))
-        .max_by_key(|o| o.len());
+        .max_by_key(|o| o.len()); // the last of equals: the latest override
     match retagged {
         Some(o) => Invalid { path: o.clone(), ..bad },
         None => bad,
@@ -158,6 +197,12 @@ fn overlay(base: &mut Table, table: &Table, path: &mut Vec<String>, overridden: 
         };
         match (existing, value) {
             (Value::Table(inner), Value::Table(over)) => overlay(inner, over, path, overridden)?,
+            // `uct_c = 2000` where the base has `2000.0`: an integer is a float's value exactly
+            // when it is below 2^53, and anything larger would not be a sensible setting.
+            (existing @ Value::Float(_), Value::Integer(i)) if i.unsigned_abs() < 1 << 53 => {
+                *existing = Value::Float(*i as f64);
+                overridden.push(path.clone());
+            }
             (existing, value) if existing.same_type(value) => {
                 *existing = value.clone();
                 overridden.push(path.clone());
@@ -188,6 +233,17 @@ fn from_toml(error: &toml::de::Error, file: &str, index: &SpanIndex<'_>) -> Erro
 }
 
 impl Invalid {
+    /// [`Invalid::locate`], except that a failure in a `--set` override names the override.
+    fn locate_in(self, file: &str, index: &SpanIndex<'_>, overrides: &[String]) -> Error {
+        match self.path.as_slice() {
+            [set, i, field @ ..] if set == SET => {
+                let arg = i.parse::<usize>().ok().and_then(|i| overrides.get(i)).map_or("?", String::as_str);
+                Error::Usage(format!("{file}: --set {arg}: field `{}`: expected {}, found {}", field.join("."), self.expected, self.found))
+            }
+            _ => self.locate(file, index),
+        }
+    }
+
     fn locate(self, file: &str, index: &SpanIndex<'_>) -> Error {
         let offset = index.span_of(&self.path).map_or(0, |s| s.start);
         let (line, column) = index.line_column(offset);

@@ -7,7 +7,7 @@ mod resolve;
 mod types;
 mod validate;
 
-pub use load::{ModelCheck, PROFILES_KEY, declared_profiles, load_file, load_str, read_text};
+pub use load::{ModelCheck, PROFILES_KEY, declared_profiles, load_file, load_str, load_str_with, read_text};
 pub use locate::line_column;
 pub use peg::PegParams;
 pub use resolve::{Leaf, Names, PolicyId, ResolvedTree, Row, TreeId};

@@ -224,3 +224,58 @@ fn thread_counts_outside_1_to_256_are_usage_errors() {
         let _ = std::fs::remove_dir_all(&out);
     }
 }
+
+/// `--set` is the edited file: the same resolved scenario, digest and run bytes. The overrides
+/// change a key the ci profile also sets (the later wins), a top-level key, and a float given
+/// as an integer.
+#[test]
+fn an_override_runs_exactly_as_the_file_edited_the_same_way() {
+    let path = root().join("scenarios/tiger.toml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let edited = text
+        .replacen("seed = 20181212", "seed = 7", 1)
+        .replacen("trees.tree-d3.simulations = 100000", "trees.tree-d3.simulations = 3000", 1)
+        .replacen("uct_c = 60.0", "uct_c = 45.0", 1);
+    assert_ne!(edited, text);
+    let dir = std::env::temp_dir().join(format!("tenon-set-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let edited_path = dir.join("tiger.toml");
+    std::fs::write(&edited_path, edited).unwrap();
+    let sets = ["--set", "seed=7", "--set", "trees.tree-d3.simulations=3000", "--set", "trees.tree-d3.uct_c=45"];
+    let (code, by_set, err) = tenon(&[&["check", path.to_str().unwrap(), "--profile", "ci"][..], &sets[..]].concat());
+    assert_eq!(code, 0, "{err}");
+    let (code, by_file, err) = tenon(&["check", edited_path.to_str().unwrap(), "--profile", "ci"]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(by_set, by_file, "check prints the same resolved scenario and digest");
+    assert!(by_set.contains("seed = 7") && by_set.contains("simulations = 3000"));
+    let (a, b) = (dir.join("a"), dir.join("b"));
+    let (code, _, err) =
+        tenon(&[&["run", path.to_str().unwrap(), "--profile", "ci", "--out", a.to_str().unwrap()][..], &sets[..]].concat());
+    assert_eq!(code, 0, "{err}");
+    let (code, _, err) = tenon(&["run", edited_path.to_str().unwrap(), "--profile", "ci", "--out", b.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    for file in ["run.mcap", "digests.json", "table1.md"] {
+        assert_eq!(std::fs::read(a.join(file)).unwrap(), std::fs::read(b.join(file)).unwrap(), "{file}");
+    }
+    // The sweep's summary: the shared ci run and the overridden one, side by side under the three
+    // settings in which they differ, each row's success as its own table1.md has it.
+    let (code, table, err) = tenon(&["compare", tiger_run().to_str().unwrap(), a.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    let lines: Vec<&str> = table.lines().collect();
+    assert_eq!(lines[2], "| `seed` | 20181212 | 7 |", "{table}");
+    assert_eq!(lines[3], "| `trees.tree-d3.simulations` | 100000 | 3000 |", "{table}");
+    assert_eq!(lines[4], "| `trees.tree-d3.uct_c` | 60.0 | 45.0 |", "{table}");
+    assert!(lines[5].starts_with("| run digest | "), "{table}");
+    let success = |run: &std::path::Path, row: &str| {
+        let md = std::fs::read_to_string(run.join("table1.md")).unwrap();
+        let line = md.lines().find(|l| l.starts_with(&format!("| {row} | "))).unwrap().to_string();
+        line.split(" | ").nth(2).unwrap().split(' ').next().unwrap().to_string()
+    };
+    let tree = lines.iter().find(|l| l.starts_with("| tree-d3 | ")).unwrap_or_else(|| panic!("{table}"));
+    let cells: Vec<&str> = tree.split(" | ").collect();
+    assert!(cells[1].starts_with(&format!("{} % ·", success(&tiger_run(), "tree-d3"))), "{tree}");
+    assert!(cells[2].starts_with(&format!("{} % ·", success(&a, "tree-d3"))), "{tree}");
+    let (code, _, err) = tenon(&["compare", a.to_str().unwrap()]);
+    assert_eq!(code, 2, "one run is not a comparison: {err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

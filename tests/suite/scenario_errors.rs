@@ -278,3 +278,38 @@ fn a_batch_of_no_simulations_is_refused() {
     let e = check_broken("batch", "[trees.tree-d3]\npolicy_set = \"M\"\n", "[trees.tree-d3]\npolicy_set = \"M\"\nbatch = 0\n");
     assert_names(&e, 60, "trees.tree-d3.batch", "expected a positive count, found 0");
 }
+
+/// `tenon check tiger.toml --profile ci ARGS…`, which must be refused with exit 2 and nothing on
+/// stdout; returns stderr.
+fn refused_override(args: &[&str]) -> String {
+    let path = root().join("scenarios/tiger.toml");
+    let out = Command::new(tenon_bin()).args(["check", path.to_str().unwrap(), "--profile", "ci"]).args(args).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert_eq!(out.status.code(), Some(2), "{args:?}: exit code: {err}");
+    assert!(out.stdout.is_empty(), "{args:?}: nothing on stdout");
+    err
+}
+
+#[test]
+fn a_bad_override_names_itself_the_field_and_what_was_expected() {
+    // Not KEY=VALUE, or a VALUE that is no TOML value (a string needs quotes).
+    let e = refused_override(&["--set", "seed"]);
+    assert!(e.contains("--set seed: expected KEY=VALUE") && e.contains("no `=`"), "{e}");
+    let e = refused_override(&["--set", "trees.tree-d3.condition=pooled"]);
+    assert!(e.contains("--set trees.tree-d3.condition=pooled: expected KEY=VALUE") && e.contains("TOML value"), "{e}");
+    // A key the base does not set, as in a profile.
+    let e = refused_override(&["--set", "learners.robust.episods=5"]);
+    assert!(
+        e.contains("--set learners.robust.episods=5: field `learners.robust.episods`: expected a key that the base scenario sets"),
+        "{e}"
+    );
+    // A wrong type, and a value the validation refuses: both name the override, not a file line.
+    let e = refused_override(&["--set", "learners.robust.episodes=\"many\""]);
+    assert!(e.contains("--set learners.robust.episodes=\"many\": field `learners.robust.episodes`: expected integer, found string"), "{e}");
+    let e = refused_override(&["--set", "trees.tree-d3.dirichlet_e=0"]);
+    assert!(e.contains("--set trees.tree-d3.dirichlet_e=0: field `trees.tree-d3.dirichlet_e`"), "{e}");
+    assert!(e.contains("tiger.toml: --set "), "the file, then the override instead of a line and column: {e}");
+    // The later of two overrides is the one a failure names.
+    let e = refused_override(&["--set", "trees.tree-d3.dirichlet_e=0.5", "--set", "trees.tree-d3.dirichlet_e=-1.0"]);
+    assert!(e.contains("--set trees.tree-d3.dirichlet_e=-1.0: field"), "{e}");
+}
