@@ -178,15 +178,17 @@ pub fn settings(s: &Scenario) -> BTreeMap<String, String> {
     m
 }
 
-pub(crate) fn scenario_changes(a: &Scenario, b: &Scenario) -> Vec<KeyChange> {
-    let (ta, tb) = (settings(a), settings(b));
-    let mut keys: Vec<&String> = ta.keys().chain(tb.keys()).collect();
+/// The keys whose value (or presence) is not the same in every one of `runs`, in key order.
+pub fn differing_keys(runs: &[&BTreeMap<String, String>]) -> Vec<String> {
+    let mut keys: Vec<&String> = runs.iter().flat_map(|r| r.keys()).collect();
     keys.sort();
     keys.dedup();
-    keys.into_iter()
-        .filter(|k| ta.get(*k) != tb.get(*k))
-        .map(|k| KeyChange { key: k.clone(), a: ta.get(k).cloned(), b: tb.get(k).cloned() })
-        .collect()
+    keys.into_iter().filter(|k| runs.iter().any(|r| r.get(*k) != runs[0].get(*k))).cloned().collect()
+}
+
+pub(crate) fn scenario_changes(a: &Scenario, b: &Scenario) -> Vec<KeyChange> {
+    let (ta, tb) = (settings(a), settings(b));
+    differing_keys(&[&ta, &tb]).into_iter().map(|key| KeyChange { a: ta.get(&key).cloned(), b: tb.get(&key).cloned(), key }).collect()
 }
 
 fn digest_rows(a: &RunLog, b: &RunLog) -> Vec<DigestRow> {

@@ -1,12 +1,11 @@
 //! `tenon compare RUN RUN…`: the runs' Table 1 rows side by side, headed by the settings in
 //! which the runs differ — the summary of a sweep.
 
-use crate::audit::settings;
+use crate::audit::{differing_keys, settings};
 use crate::error::Result;
 use crate::log::read_run;
 use crate::report::{Column, Comparison, comparison_md};
 use clap::Args;
-use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 #[derive(Args)]
@@ -36,12 +35,4 @@ pub fn compare(args: CompareArgs) -> Result<()> {
         .collect();
     print!("{}", comparison_md(&Comparison { keys, columns }));
     Ok(())
-}
-
-/// The keys whose value (or presence) is not the same in every run, in key order.
-fn differing_keys(runs: &[&BTreeMap<String, String>]) -> Vec<String> {
-    let mut keys: Vec<&String> = runs.iter().flat_map(|r| r.keys()).collect();
-    keys.sort();
-    keys.dedup();
-    keys.into_iter().filter(|k| runs.iter().any(|r| r.get(*k) != runs[0].get(*k))).cloned().collect()
 }
