@@ -5,7 +5,7 @@
 //! robust policies (Hishinuma & Senda 2018), evaluation, and an MCAP log of all of it.
 //!
 //! Data flows one way, and the modules are declared in that order:
-//! scenario → rng → record → grid → model → learn → plan → eval → pipeline → log → audit → report → cli.
+//! scenario → rng → record → lanes → grid → model → learn → plan → eval → pipeline → log → audit → report → cli.
 //!
 //! ```no_run
 //! let scenario = tenon::load_scenario(std::path::Path::new("scenarios/tiger.toml"), Some("ci")).unwrap();
@@ -19,6 +19,7 @@ pub mod codec;
 pub mod error;
 pub mod eval;
 pub mod grid;
+pub mod lanes;
 pub mod learn;
 pub mod log;
 pub mod model;

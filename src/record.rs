@@ -1,7 +1,7 @@
 //! What stages tell the log: typed records, the [`Topic`] each belongs on (which knows its
-//! stage and log level), the [`Recorder`] trait, and [`Ordered`] lanes. Stages push records;
-//! they never read them back, so a recorder cannot steer a result. Parallel work writes through
-//! one lane per index, replayed in index order, which keeps the log's order independent of the
+//! stage and log level) and the [`Recorder`] trait. Stages push records; they never read them
+//! back, so a recorder cannot steer a result. Parallel work writes through one lane per index
+//! ([`crate::lanes`]), replayed in index order, which keeps the log's order independent of the
 //! thread count.
 
 use schemars::JsonSchema;
@@ -297,6 +297,16 @@ pub trait Recorder {
     /// An episode or iteration boundary: a file-backed recorder flushes here, so a killed
     /// run keeps every finished episode.
     fn boundary(&mut self) {}
+    /// A file for records that must wait their turn ([`crate::lanes::Ordered`]), or `None` to
+    /// keep them in memory. A file-backed recorder gives an unnamed file beside its own.
+    fn scratch(&mut self) -> Option<std::io::Result<std::fs::File>> {
+        None
+    }
+    /// Records meant for this recorder were lost on the way: a file-backed recorder reports
+    /// `error` at its end instead of completing its file.
+    fn lost(&mut self, error: crate::error::Error) {
+        let _ = error;
+    }
 }
 
 /// Typed pushing for every recorder: a record is built and serialised only if its topic's
@@ -357,126 +367,6 @@ impl Recorder for NullRecorder {
         false
     }
     fn push(&mut self, _message: Message) {}
-}
-
-/// What a lane saw, kept until the lane is at the head of the order.
-#[derive(Debug)]
-enum Event {
-    Push(Message),
-    Boundary,
-}
-
-fn replay_event(rec: &mut (dyn Recorder + Send + '_), event: Event) {
-    match event {
-        Event::Push(message) => rec.push(message),
-        Event::Boundary => rec.boundary(),
-    }
-}
-
-#[derive(Debug, Default)]
-struct LaneState {
-    pending: Vec<Event>,
-    done: bool,
-}
-
-struct OrderedState<'r> {
-    rec: &'r mut (dyn Recorder + Send),
-    head: usize,
-    lanes: Vec<LaneState>,
-}
-
-/// Streams the records of parallel work to one recorder in index order while it runs. Lane
-/// `i`'s records and boundaries go straight through while every lane before it has finished;
-/// until then they wait in memory and are replayed, boundaries included, when it becomes the
-/// head. The recorder therefore sees the same calls in the same order for any thread count and
-/// any timing (so the file bytes are the same), and a killed run has already written every
-/// finished episode of the head lane.
-pub struct Ordered<'r> {
-    state: std::sync::Mutex<OrderedState<'r>>,
-    level: Option<Level>,
-}
-
-impl<'r> Ordered<'r> {
-    /// `lanes` indices, to be written in order to `rec`.
-    pub fn new(rec: &'r mut (dyn Recorder + Send), lanes: usize) -> Ordered<'r> {
-        let level = Level::ALL.into_iter().rev().find(|l| rec.wants(*l));
-        let lanes = (0..lanes).map(|_| LaneState::default()).collect();
-        Ordered { state: std::sync::Mutex::new(OrderedState { rec, head: 0, lanes }), level }
-    }
-
-    /// The recorder for index `index`; dropping it marks the index finished.
-    pub fn lane(&self, index: usize) -> Lane<'_, 'r> {
-        Lane { ordered: self, index }
-    }
-
-    fn state(&self) -> std::sync::MutexGuard<'_, OrderedState<'r>> {
-        // A panicking worker poisons the lock; the records it left are still in order.
-        self.state.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
-    }
-
-    fn event(&self, index: usize, event: Event) {
-        let mut st = self.state();
-        if st.head == index {
-            replay_event(st.rec, event);
-        } else {
-            st.lanes[index].pending.push(event);
-        }
-    }
-
-    fn finish(&self, index: usize) {
-        let mut st = self.state();
-        st.lanes[index].done = true;
-        while st.head < st.lanes.len() && st.lanes[st.head].done {
-            st.head += 1;
-            let head = st.head;
-            if head < st.lanes.len() {
-                let pending = std::mem::take(&mut st.lanes[head].pending);
-                for event in pending {
-                    replay_event(st.rec, event);
-                }
-            }
-        }
-    }
-}
-
-/// One index's view of an [`Ordered`] recorder.
-pub struct Lane<'o, 'r> {
-    ordered: &'o Ordered<'r>,
-    index: usize,
-}
-
-impl Recorder for Lane<'_, '_> {
-    fn wants(&self, level: Level) -> bool {
-        self.ordered.level.is_some_and(|l| level <= l)
-    }
-    fn push(&mut self, message: Message) {
-        if self.wants(Level::Summary) {
-            self.ordered.event(self.index, Event::Push(message));
-        }
-    }
-    fn boundary(&mut self) {
-        if self.wants(Level::Summary) {
-            self.ordered.event(self.index, Event::Boundary);
-        }
-    }
-}
-
-impl Drop for Lane<'_, '_> {
-    fn drop(&mut self) {
-        self.ordered.finish(self.index);
-    }
-}
-
-impl Drop for Ordered<'_> {
-    /// Writes out any lane that never ran, so no record is left behind.
-    fn drop(&mut self) {
-        let lanes = self.state().lanes.len();
-        for index in 0..lanes {
-            if !self.state().lanes[index].done {
-                self.finish(index);
-            }
-        }
-    }
 }
 
 #[cfg(test)]

@@ -117,8 +117,10 @@ pub fn run(args: RunArgs) -> Result<()> {
         hold_caps: out.timings.iter().map(|t| t.hold_caps).sum(),
         remembered: out.timings.iter().map(|t| t.remembered).sum(),
         cpu_s: crate::pipeline::process_cpu_seconds(),
+        // Each stage restarts the peak, so the run's is the largest of theirs and the log's.
+        peak_memory_bytes: out.timings.iter().map(|t| t.peak_memory_bytes).max().unwrap_or(0).max(crate::pipeline::peak_memory_bytes()),
     });
-    let peak = crate::pipeline::peak_memory_bytes();
+    let peak = out.timings.last().map_or(0, |t| t.peak_memory_bytes);
     write_run_dir(&dir, &scenario, &out, threads, peak)?;
     super::render::run_figure1(&scenario, &out, &dir)?;
     println!("{} ({} profile, seed {}) -> {}", scenario.name, profile_name, scenario.seed, dir.display());

@@ -8,9 +8,10 @@
 
 use super::tally::Tally;
 use crate::grid;
+use crate::lanes::Ordered;
 use crate::learn::{Controller, Handover};
 use crate::model::{Driver, Model, Outcome, Step, simulate};
-use crate::record::{Ordered, RecordExt, Recorder, Stage, Topic};
+use crate::record::{RecordExt, Recorder, Stage, Topic};
 use crate::rng::Stream;
 use crate::scenario::EvalSpec;
 use rayon::prelude::*;

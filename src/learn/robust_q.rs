@@ -5,8 +5,9 @@
 use super::certainty_equivalence::CertaintyEquivalence;
 use super::policy::{Policy, PolicySource, greedy_actions};
 use crate::grid;
+use crate::lanes::Ordered;
 use crate::model::{Driver, Model, Step, simulate};
-use crate::record::{Ordered, RecordExt, Recorder, Stage, Topic};
+use crate::record::{RecordExt, Recorder, Stage, Topic};
 use crate::rng::Stream;
 use crate::scenario::{LearnMethod, LearnerSpec, Linear};
 use rayon::prelude::*;

@@ -177,6 +177,17 @@ impl Recorder for McapRecorder {
             let _ = writeln!(trace, "{}", self.clock);
         }
     }
+
+    /// An unnamed file in the run directory (the disk the user chose for the log, unlike a
+    /// `/tmp` that may be memory); the system removes it when it is closed, even by a kill.
+    fn scratch(&mut self) -> Option<std::io::Result<File>> {
+        let dir = self.part.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+        Some(tempfile::tempfile_in(dir))
+    }
+
+    fn lost(&mut self, error: Error) {
+        self.error.get_or_insert(error);
+    }
 }
 
 #[cfg(test)]

@@ -6,10 +6,11 @@ use super::{Progress, RunOutput, controller_for, note_digest};
 use crate::codec;
 use crate::eval::{EvalJob, evaluate};
 use crate::grid::ThetaGrid;
+use crate::lanes::Ordered;
 use crate::learn::{JTableInput, LearnOutput, QFallback, estimate_jtable, fixed_policy, learn, mirror_policy};
 use crate::model::Model;
 use crate::plan::{SearchInput, Tree, search};
-use crate::record::{Ordered, RecordExt, Recorder, Topic};
+use crate::record::{RecordExt, Recorder, Topic};
 use crate::scenario::{Fallback, Leaf, Prior, Scenario, TreeId};
 use rayon::prelude::*;
 

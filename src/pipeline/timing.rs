@@ -19,6 +19,8 @@ pub struct StageTiming {
     pub remembered: u64,
     /// CPU time of the whole process during the stage (all threads).
     pub cpu_s: f64,
+    /// The process's peak resident memory during the stage in bytes (see [`Clock::start`]).
+    pub peak_memory_bytes: u64,
 }
 
 /// CPU seconds this process has used so far (all threads), from /proc; 0 where unavailable.
@@ -39,6 +41,13 @@ pub fn peak_memory_bytes() -> u64 {
     line.and_then(|l| l.split_whitespace().nth(1)).and_then(|kb| kb.parse::<u64>().ok()).map_or(0, |kb| kb * 1024)
 }
 
+/// Starts a new peak for [`peak_memory_bytes`] (Linux: `5` into `/proc/self/clear_refs` sets
+/// `VmHWM` to the current resident size), so each stage's peak is its own rather than the
+/// largest of the stages before it. Where that is refused the peak stays the run's so far.
+fn restart_peak_memory() {
+    let _ = std::fs::write("/proc/self/clear_refs", "5");
+}
+
 /// A stage's stopwatch: wall time, CPU time and the model's work counters at its start.
 pub struct Clock {
     start: Instant,
@@ -48,6 +57,7 @@ pub struct Clock {
 
 impl Clock {
     pub fn start<M: Model>(model: &M) -> Clock {
+        restart_peak_memory();
         Clock { start: Instant::now(), cpu_s: process_cpu_seconds(), work: model.work() }
     }
 
@@ -62,6 +72,7 @@ impl Clock {
             hold_caps: work.hold_caps - self.work.hold_caps,
             remembered: work.remembered - self.work.remembered,
             cpu_s: process_cpu_seconds() - self.cpu_s,
+            peak_memory_bytes: peak_memory_bytes(),
         }
     }
 }

@@ -106,10 +106,10 @@ pub fn table1(scenario: &Scenario, rows: &[TableRow]) -> String {
 
 /// Wall and CPU time, CPU use (CPU s / (wall s × threads)), transitions, transitions/s,
 /// physics steps per simulated transition, transitions answered from memory and hold-cap hits
-/// per stage, and the process's peak memory.
+/// per stage, and the process's peak memory, per stage and for the run.
 pub fn timings_md(timings: &[StageTiming], threads: usize, peak_memory_bytes: u64) -> String {
     let mut md = format!(
-        "Threads: {threads}. Peak memory: {:.0} MB.\n\n| stage | wall s | CPU s | CPU use % | transitions | transitions/s (wall) | remembered | physics steps / simulated transition | hold caps |\n| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |\n",
+        "Threads: {threads}. Peak memory: {:.0} MB.\n\n| stage | wall s | CPU s | CPU use % | transitions | transitions/s (wall) | remembered | physics steps / simulated transition | hold caps | peak memory MB |\n| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |\n",
         peak_memory_bytes as f64 / 1e6
     );
     for t in timings {
@@ -119,8 +119,17 @@ pub fn timings_md(timings: &[StageTiming], threads: usize, peak_memory_bytes: u6
         let busy = if t.wall_s > 0.0 { 100.0 * t.cpu_s / (t.wall_s * threads as f64) } else { 0.0 };
         let _ = writeln!(
             md,
-            "| {} | {:.3} | {:.2} | {:.0} | {} | {:.0} | {} | {:.1} | {} |",
-            t.stage, t.wall_s, t.cpu_s, busy, t.transitions, rate, t.remembered, steps, t.hold_caps
+            "| {} | {:.3} | {:.2} | {:.0} | {} | {:.0} | {} | {:.1} | {} | {:.0} |",
+            t.stage,
+            t.wall_s,
+            t.cpu_s,
+            busy,
+            t.transitions,
+            rate,
+            t.remembered,
+            steps,
+            t.hold_caps,
+            t.peak_memory_bytes as f64 / 1e6
         );
     }
     md
