@@ -161,7 +161,7 @@ pub fn replay(log: &RunLog, progress: &dyn Progress) -> Result<ReplayReport> {
 /// Replays one stage from its logged inputs: the policies, J tables and trees the log holds
 /// stand in for the stages before it, and only that stage's records are compared. `learn`
 /// needs no inputs; `jtables` needs the learners' Q tables (for the `q` fallback), which the log
-/// does not hold, so it is refused unless the scenario uses the `cap` fallback.
+/// does not hold, so it is refused unless the scenario uses the `cap` or `improper` fallback.
 pub fn replay_stage(log: &RunLog, stage: Stage, progress: &dyn Progress) -> Result<ReplayReport> {
     let scenario = log.scenario()?;
     let level = log.level()?;

@@ -18,7 +18,7 @@ use super::policy::Policy;
 use crate::grid::{self, ThetaGrid};
 use crate::model::{Driver, Model, Outcome, Step, simulate};
 use crate::rng::Stream;
-use crate::scenario::{JTableSpec, Prior};
+use crate::scenario::{Fallback, JTableSpec, Prior};
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
@@ -181,7 +181,11 @@ fn estimate_cell<M: Model>(input: &JTableInput<'_, M>, cell: usize, fallback: f6
 /// J for the input's policy on every cell, cells in parallel, merged in cell order.
 pub fn estimate_jtable<M: Model>(input: &JTableInput<'_, M>) -> JTable {
     use rayon::prelude::*;
-    let fallback = f64::from(input.spec.step_cap) * input.step_cost;
+    let cap = f64::from(input.spec.step_cap) * input.step_cost;
+    let fallback = match input.spec.fallback {
+        Fallback::Improper => input.spec.truncated_cost + cap,
+        Fallback::Cap | Fallback::Q => cap,
+    };
     let rows: Vec<_> = (0..input.theta_grid.cells())
         .into_par_iter()
         .map(|cell| {

@@ -84,7 +84,7 @@ pub fn jtable_stage<M: Model>(cx: &StageContext<'_, M>, out: &mut RunOutput, rec
     for id in needed {
         let name = out.names.policy_name(id).to_string();
         let q_fallback = match scenario.jtables.fallback {
-            Fallback::Cap => None,
+            Fallback::Cap | Fallback::Improper => None,
             Fallback::Q => fallback_from_q(model, scenario, out, &name),
         };
         let table = estimate_jtable(&JTableInput {

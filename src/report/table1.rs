@@ -101,6 +101,66 @@ pub fn table1(scenario: &Scenario, rows: &[TableRow]) -> String {
     if let Some(targets) = super::shape::shape_targets(rows) {
         md.push_str(&targets);
     }
+    md.push_str(&success_by_cell(scenario, rows));
+    md
+}
+
+/// Success % of every row per θ cell of the scenario's grid (the evaluation's bins merged by
+/// their midpoints), and, per policy set, its best member in the first and last cell: the
+/// Bayesian leaf can only be as good as the best policy of its set at each θ, so a set none of
+/// whose members succeeds at an end of Θ caps every tree over it there (issue 10, finding 2).
+pub fn success_by_cell(scenario: &Scenario, rows: &[TableRow]) -> String {
+    let edges = &scenario.theta.grid.edges;
+    let cells = edges.len().saturating_sub(1);
+    if cells == 0 || rows.is_empty() {
+        return String::new();
+    }
+    let cell_of = |mid: f64| edges.windows(2).position(|w| mid < w[1]).unwrap_or(cells - 1);
+    let per_cell = |t: &Tally| {
+        let mut counts = vec![(0u32, 0u32); cells];
+        for b in &t.bins {
+            let c = &mut counts[cell_of(0.5 * (b.low + b.high))];
+            c.0 += b.success;
+            c.1 += b.episodes;
+        }
+        counts.into_iter().map(|(k, n)| if n == 0 { None } else { Some(100.0 * f64::from(k) / f64::from(n)) }).collect::<Vec<_>>()
+    };
+    let mm = |x: f64| format!("{:+.2}", x * 1e3);
+    let mut md = String::from("\nSuccess % per θ cell (mm):\n\n| row |");
+    for w in edges.windows(2) {
+        let _ = write!(md, " [{}, {}) |", mm(w[0]), mm(w[1]));
+    }
+    md.push_str("\n| --- |");
+    md.push_str(&" ---: |".repeat(cells));
+    md.push('\n');
+    let mut by_name = BTreeMap::new();
+    for row in rows {
+        let values = per_cell(&row.tally);
+        let _ = write!(md, "| {} |", row.name);
+        for v in &values {
+            match v {
+                Some(v) => {
+                    let _ = write!(md, " {v:.1} |");
+                }
+                None => md.push_str(" |"),
+            }
+        }
+        md.push('\n');
+        by_name.insert(row.name.as_str(), values);
+    }
+    md.push('\n');
+    for (set, members) in &scenario.policy_sets {
+        let best = |cell: usize| {
+            members.iter().filter_map(|m| Some((by_name.get(m.as_str())?[cell]?, m.as_str()))).max_by(|a, b| a.0.total_cmp(&b.0))
+        };
+        let show = |b: Option<(f64, &str)>| b.map_or("not evaluated".to_string(), |(v, m)| format!("{m} {v:.1} %"));
+        let missing: Vec<&str> = members.iter().map(String::as_str).filter(|m| !by_name.contains_key(m)).collect();
+        let _ = write!(md, "{set}'s best member: first cell {}, last cell {}", show(best(0)), show(best(cells - 1)));
+        if !missing.is_empty() {
+            let _ = write!(md, " (not evaluated: {})", missing.join(", "));
+        }
+        md.push('\n');
+    }
     md
 }
 
@@ -133,4 +193,44 @@ pub fn timings_md(timings: &[StageTiming], threads: usize, peak_memory_bytes: u6
         );
     }
     md
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::eval::BinTally;
+
+    /// A tally of 10 episodes per evaluation bin, succeeding in every bin but those whose
+    /// midpoint `fails`.
+    fn tally(edges: &[f64], fails: impl Fn(f64) -> bool) -> Tally {
+        let bins: Vec<BinTally> = edges
+            .windows(2)
+            .map(|w| {
+                let success = if fails(0.5 * (w[0] + w[1])) { 0 } else { 10 };
+                BinTally { low: w[0], high: w[1], episodes: 10, success, mean_steps_success: 0.0, mean_cost: 0.0 }
+            })
+            .collect();
+        let success = bins.iter().map(|b| b.success).sum();
+        let episodes = bins.iter().map(|b| b.episodes).sum();
+        Tally { episodes, success, outside: 0, over: episodes - success, mean_steps_success: 0.0, mean_cost: 0.0, cost_se: 0.0, bins }
+    }
+
+    #[test]
+    fn success_per_cell_merges_bins_and_names_each_sets_best_member_at_the_ends() {
+        let scenario = crate::load_scenario(std::path::Path::new("scenarios/peg_in_hole.toml"), Some("ci")).unwrap();
+        let bins = scenario.evaluation.bins.as_deref().unwrap();
+        assert_eq!((bins.len(), scenario.theta.grid.edges.len()), (41, 9));
+        let row = |name: &str, tally| TableRow { name: name.into(), learner: String::new(), tally };
+        // robust fails below −1.7 mm (3 of the first cell's 5 bins), its mirror above +1.7 mm.
+        let rows = [row("robust", tally(bins, |t| t < -0.0017)), row("robust-mirror", tally(bins, |t| t > 0.0017))];
+        let md = success_by_cell(&scenario, &rows);
+        let lines: Vec<&str> = md.lines().skip_while(|l| !l.starts_with("| row |")).collect();
+        assert_eq!(lines[2], "| robust | 40.0 | 100.0 | 100.0 | 100.0 | 100.0 | 100.0 | 100.0 | 100.0 |", "{md}");
+        assert_eq!(lines[3], "| robust-mirror | 100.0 | 100.0 | 100.0 | 100.0 | 100.0 | 100.0 | 100.0 | 40.0 |", "{md}");
+        assert!(lines[0].starts_with("| row | [-2.00, -1.50) | [-1.50, -1.00) |"), "{md}");
+        assert!(lines[0].ends_with(" [+1.50, +2.00) |") && lines[4].is_empty(), "{md}");
+        assert!(md.contains("M1's best member: first cell robust-mirror 100.0 %, last cell robust 100.0 %\n"), "{md}");
+        assert!(md.contains("F's best member: first cell not evaluated, last cell not evaluated (not evaluated: feel, down)"), "{md}");
+        assert!(md.contains("(not evaluated: robust-left, robust-left-mirror)"), "{md}");
+    }
 }

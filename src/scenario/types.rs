@@ -214,11 +214,16 @@ pub struct JTableSpec {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Fallback {
-    /// step cap × step cost: the cost of an episode that never ends (pessimistic).
+    /// step cap × step cost: the cost of an episode that never ends.
     Cap,
     /// min_u Q(s, u) from the policy's own Q table (a mirror reads its original's table
     /// mirrored); fixed policies have none and use `cap`.
     Q,
+    /// truncated_cost + step cap × step cost: what a J episode cut at the cap costs, so a
+    /// state no J episode saw is never cheaper than one that failed (issue 10, finding 1: `cap`
+    /// and `q` both read unseen states as cheap, and the search hands over there). Last: the
+    /// scenario digest encodes a variant by its position.
+    Improper,
 }
 
 /// One search tree from the evaluation start s0.

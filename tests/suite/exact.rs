@@ -268,3 +268,30 @@ fn chain_tree_matches_exact_values_and_beats_the_robust_policy() {
         assert!(planned.mean_cost >= bayes - 4.0 * planned.cost_se - 1e-9, "{row} cannot beat the Bayes value");
     }
 }
+
+/// `fallback = "improper"`: every J entry no episode visited costs truncated_cost + step cap ×
+/// step cost, and every visited entry is the same estimate as under `cap` (the fallback is the
+/// only difference).
+#[test]
+fn the_improper_fallback_prices_every_unvisited_entry_as_a_run_cut_at_the_cap() {
+    let mut cap = scenario("chain", Some("ci"));
+    cap.jtables.truncated_cost = 1000.0;
+    let mut improper = cap.clone();
+    improper.jtables.fallback = tenon::scenario::Fallback::Improper;
+    let (a, b) = (run(&cap), run(&improper));
+    let unknown = 1000.0 + f64::from(cap.jtables.step_cap) * cap.costs.step;
+    let mut unvisited = 0;
+    for (id, ta) in &a.jtables {
+        let tb = &b.jtables[id];
+        assert_eq!(ta.visits, tb.visits);
+        for (k, n) in ta.visits.iter().enumerate() {
+            if *n == 0 {
+                assert_eq!((ta.value[k], tb.value[k]), (ta.fallback, unknown), "{} entry {k}", ta.policy);
+                unvisited += 1;
+            } else {
+                assert_eq!(ta.value[k], tb.value[k], "{} entry {k}", ta.policy);
+            }
+        }
+    }
+    assert!(unvisited > 0, "the chain's J tables leave some entries unvisited");
+}

@@ -5,8 +5,10 @@ use super::common::root;
 use std::path::{Path, PathBuf};
 
 /// The modules in data-flow order; a module may use only those at or before its position.
-const ORDER: &[&str] =
-    &["error", "codec", "scenario", "rng", "record", "lanes", "grid", "model", "learn", "plan", "eval", "pipeline", "log", "audit", "report", "cli"];
+const ORDER: &[&str] = &[
+    "error", "codec", "scenario", "rng", "record", "lanes", "grid", "model", "learn", "plan", "eval", "pipeline", "log", "audit", "report",
+    "cli",
+];
 
 fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
     for entry in std::fs::read_dir(dir).unwrap() {
