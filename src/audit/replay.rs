@@ -150,7 +150,7 @@ pub fn replay(log: &RunLog, progress: &dyn Progress) -> Result<ReplayReport> {
     if log.metadata.contains_key(REUSED_FROM) {
         // A run made with `--reuse` holds its upstream records: replay its trees and
         // evaluation on them, as it was made.
-        let upstream = super::upstream(log, "(the run itself)", &scenario)?;
+        let upstream = super::upstream(log, "(the run itself)", &scenario, Stage::Tree)?;
         crate::run_scenario_reusing(&scenario, upstream, &mut comparer, progress);
     } else {
         crate::run_scenario(&scenario, &mut comparer, progress);

@@ -1,6 +1,7 @@
 //! What an earlier run can lend a new one: its policies and J tables, when everything upstream of
 //! the trees is the same (`tenon run --reuse`), so that search settings and evaluation can be
-//! varied without re-learning. Replay of a single stage reads its inputs the same way.
+//! varied without re-learning; or only its policies (`--from jtable`), so that J-table settings
+//! can be varied too. Replay of a single stage reads its inputs the same way.
 
 use super::diff::scenario_changes;
 use super::replay::written_by;
@@ -15,6 +16,8 @@ use std::collections::BTreeMap;
 /// Scenario sections the trees and the evaluation do not feed back into: a reusing run may
 /// change these and nothing else. (`name` only labels the run.)
 const DOWNSTREAM_KEYS: [&str; 4] = ["name", "trees", "replanners", "evaluation"];
+/// What a run that starts at the J tables may change besides.
+const JTABLE_KEYS: [&str; 2] = ["jtables", "policy_sets"];
 
 /// Every policy of `scenario`, from its record in `log`.
 pub fn logged_policies(log: &RunLog, names: &Names) -> Result<BTreeMap<PolicyId, Policy>> {
@@ -53,32 +56,51 @@ pub fn logged_jtables(log: &RunLog, scenario: &Scenario, names: &Names) -> Resul
 /// The upstream of `log` for `scenario`, refused (naming the keys) if `scenario` differs from
 /// the logged one anywhere but in its trees, replanners and evaluation, or if the log lacks a
 /// policy or J table the scenario's policy sets need.
-pub fn upstream(log: &RunLog, file: &str, scenario: &Scenario) -> Result<Upstream> {
+///
+/// `first` is the first stage the new run runs: [`Stage::Tree`] (policies and J tables reused) or
+/// [`Stage::Jtable`] (policies only; refused for the `q` fallback, which reads the learners' Q
+/// tables, and the log does not hold them).
+pub fn upstream(log: &RunLog, file: &str, scenario: &Scenario, first: Stage) -> Result<Upstream> {
     if let Some(why) = log.incomplete() {
         return Err(Error::Usage(format!("--reuse {file}: the file holds only part of a run ({why}); reuse a finished run")));
     }
+    let from_jtables = match first {
+        Stage::Tree => false,
+        Stage::Jtable if scenario.jtables.fallback == crate::scenario::Fallback::Q => {
+            return Err(Error::Usage(format!(
+                "--reuse {file} --from jtable: jtables.fallback = \"q\" reads the learners' Q tables, which a run file does not hold; use \"cap\" or \"improper\", or run every stage"
+            )));
+        }
+        Stage::Jtable => true,
+        other => return Err(Error::Usage(format!("--from {}: a reusing run starts at `jtable` or `tree`", other.name()))),
+    };
     let logged = log.scenario()?;
+    let may_differ = |key: &str| DOWNSTREAM_KEYS.contains(&key) || (from_jtables && JTABLE_KEYS.contains(&key));
     let upstream_changes: Vec<String> = scenario_changes(&logged, scenario)
         .into_iter()
-        .filter(|c| !DOWNSTREAM_KEYS.contains(&c.key.split('.').next().unwrap_or_default()))
+        .filter(|c| !may_differ(c.key.split('.').next().unwrap_or_default()))
         .map(|c| format!("{} {} -> {}", c.key, c.a.as_deref().unwrap_or("(none)"), c.b.as_deref().unwrap_or("(none)")))
         .collect();
     if !upstream_changes.is_empty() {
         return Err(Error::Usage(format!(
-            "--reuse {file}: the scenario differs from that run's upstream of the trees ({}); only [trees], [replanners] and [evaluation] may differ",
-            upstream_changes.join("; ")
+            "--reuse {file}: the scenario differs from that run's upstream of the {} ({}); only {}[trees], [replanners] and [evaluation] may differ",
+            if from_jtables { "J tables" } else { "trees" },
+            upstream_changes.join("; "),
+            if from_jtables { "[jtables], [policy_sets], " } else { "" }
         )));
     }
     let names = Names::of(scenario);
     let policies = logged_policies(log, &names)?;
-    let jtables = logged_jtables(log, scenario, &names)?;
-    const UPSTREAM: [Stage; 3] = [Stage::Learn, Stage::Policy, Stage::Jtable];
+    let jtables = if from_jtables { BTreeMap::new() } else { logged_jtables(log, scenario, &names)? };
+    let upstream_stages: &[Stage] =
+        if from_jtables { &[Stage::Learn, Stage::Policy] } else { &[Stage::Learn, Stage::Policy, Stage::Jtable] };
     let records = log
         .sequence
         .iter()
-        .filter(|m| UPSTREAM.iter().any(|stage| written_by(m, *stage)))
+        .filter(|m| upstream_stages.iter().any(|stage| written_by(m, *stage)))
         .map(|m| Message { topic: m.topic.clone(), json: serde_json::to_vec(&m.value).expect("JSON values serialise") })
         .collect();
-    let digests = log.digests().into_iter().filter(|(stage, _)| Stage::of_digest(stage).is_some_and(|s| UPSTREAM.contains(&s))).collect();
-    Ok(Upstream { policies, jtables, digests, records })
+    let digests =
+        log.digests().into_iter().filter(|(stage, _)| Stage::of_digest(stage).is_some_and(|s| upstream_stages.contains(&s))).collect();
+    Ok(Upstream { policies, jtables, digests, records, first })
 }

@@ -35,6 +35,11 @@ pub struct RunArgs {
     /// [trees], [replanners] and [evaluation]. Digests equal those of a full run.
     #[arg(long)]
     reuse: Option<PathBuf>,
+    /// With --reuse: the first stage to run. `tree` reuses the policies and J tables; `jtable`
+    /// reuses only the policies, so [jtables] and [policy_sets] may differ too (not with
+    /// jtables.fallback = "q", which needs the learners' Q tables)
+    #[arg(long, requires = "reuse", value_parser = ["jtable", "tree"])]
+    from: Option<String>,
     /// Replace the run already in `--out` (its files are removed first). Without it, a directory
     /// that holds a finished or killed run is refused.
     #[arg(long)]
@@ -54,7 +59,8 @@ pub fn run(args: RunArgs) -> Result<()> {
         Some(path) => {
             let file = super::run_mcap(path);
             let log = read_run(&file)?;
-            let upstream = crate::audit::upstream(&log, &file.display().to_string(), &scenario)?;
+            let first = args.from.as_deref().and_then(crate::record::Stage::from_name).unwrap_or(crate::record::Stage::Tree);
+            let upstream = crate::audit::upstream(&log, &file.display().to_string(), &scenario, first)?;
             let digest = log.digests().remove("run").unwrap_or_else(|| "?".into());
             Some((upstream, format!("{} (run digest {digest})", file.display())))
         }
@@ -125,7 +131,10 @@ pub fn run(args: RunArgs) -> Result<()> {
     super::render::run_figure1(&scenario, &out, &dir)?;
     println!("{} ({} profile, seed {}) -> {}", scenario.name, profile_name, scenario.seed, dir.display());
     if let Some(source) = &args.reuse {
-        println!("policies and J tables reused from {} (learn and J-table stages not run)", source.display());
+        match args.from.as_deref() {
+            Some("jtable") => println!("policies reused from {} (learn stage not run)", source.display()),
+            _ => println!("policies and J tables reused from {} (learn and J-table stages not run)", source.display()),
+        }
     }
     println!();
     println!("{}", table1(&scenario, &table_rows(&out)));

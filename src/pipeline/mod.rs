@@ -100,9 +100,12 @@ pub struct Upstream {
     /// The upstream stages' digests (also among `records`, on `/digest`).
     pub digests: BTreeMap<String, String>,
     pub records: Vec<Message>,
+    /// The first stage the run runs: `Tree` (policies and J tables given) or `Jtable` (policies
+    /// only; `jtables` is empty).
+    pub first: Stage,
 }
 
-/// Runs `scenario`: every stage, or — on top of `upstream` — only the trees and the evaluation.
+/// Runs `scenario`: every stage, or — on top of `upstream` — only the stages from its `first`.
 /// The upstream records are logged again as they were, so the file reads like a run that learned
 /// them itself, and because every stage is a pure function of its inputs the digests equal those
 /// of a full run.
@@ -128,7 +131,10 @@ pub fn run_with<M: Model>(
             out.digests.extend(upstream.digests);
             out.policies = upstream.policies;
             out.jtables = upstream.jtables;
-            &[Stage::Tree, Stage::Eval]
+            match upstream.first {
+                Stage::Jtable => &[Stage::Jtable, Stage::Tree, Stage::Eval],
+                _ => &[Stage::Tree, Stage::Eval],
+            }
         }
     };
     let theta_grid = ThetaGrid::of(&scenario.theta);

@@ -239,6 +239,65 @@ fn reuse_runs_only_trees_and_evaluation_with_the_digests_of_a_full_run() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// `--reuse RUN --from jtable` takes only the policies: the J tables are estimated again, so
+/// J-table settings may differ from RUN's, and the digests are those of a full run.
+#[test]
+fn reuse_from_the_jtables_reruns_them_with_the_digests_of_a_full_run() {
+    let dir = temp("reuse-from-jtable");
+    let tiger = root().join("scenarios/tiger.toml");
+    let (a, b, c, d) = (dir.join("a"), dir.join("b"), dir.join("c"), dir.join("d"));
+    run_ci(&tiger, &a, "episodes");
+    let digests = |run: &Path| std::fs::read_to_string(run.join("digests.json")).unwrap();
+    let reuse = |out: &Path, extra: &[&str]| {
+        let mut args = vec!["run", tiger.to_str().unwrap(), "--profile", "ci", "--out", out.to_str().unwrap()];
+        args.extend(["--reuse", a.to_str().unwrap(), "--from", "jtable"]);
+        args.extend(extra);
+        tenon(&args)
+    };
+    let (code, out, err) = reuse(&b, &[]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("policies reused from") && out.contains("(learn stage not run)"), "{out}");
+    assert_eq!(digests(&a), digests(&b));
+    let (code, out, _) = tenon(&["diff", a.to_str().unwrap(), b.to_str().unwrap()]);
+    assert_eq!((code, out.as_str()), (0, "identical: same scenario, same digest for every stage, same records\n"));
+    let timings = std::fs::read_to_string(b.join("timings.md")).unwrap();
+    assert!(!timings.contains("| learn |") && timings.contains("| jtable |"), "{timings}");
+
+    // Fewer J episodes: the digests of a full run with the same setting, not a's.
+    let fewer = "jtables.episodes_per_cell=10000";
+    let (code, _, err) = tenon(&["run", tiger.to_str().unwrap(), "--profile", "ci", "--out", c.to_str().unwrap(), "--set", fewer]);
+    assert_eq!(code, 0, "{err}");
+    let (code, _, err) = reuse(&d, &["--set", fewer]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(digests(&c), digests(&d));
+    assert_ne!(digests(&a), digests(&d));
+
+    // The same change without --from jtable, a learner change, and the q fallback: refused.
+    let e = dir.join("e");
+    let (code, _, err) = tenon(&[
+        "run",
+        tiger.to_str().unwrap(),
+        "--profile",
+        "ci",
+        "--out",
+        e.to_str().unwrap(),
+        "--reuse",
+        a.to_str().unwrap(),
+        "--set",
+        fewer,
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("jtables.episodes_per_cell") && err.contains("only [trees], [replanners] and [evaluation] may differ"), "{err}");
+    let (code, _, err) = reuse(&e, &["--set", "learners.robust.episodes=4000"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("upstream of the J tables") && err.contains("only [jtables], [policy_sets], [trees]"), "{err}");
+    let (code, _, err) = reuse(&e, &["--set", "jtables.fallback=\"q\""]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("--from jtable: jtables.fallback = \"q\" reads the learners' Q tables"), "{err}");
+    assert!(!e.exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 #[test]
 fn node_records_that_do_not_fit_are_located_errors_not_panics() {
     let (dir, file, log) = tiger_summary_run("nodes");
