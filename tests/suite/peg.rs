@@ -206,7 +206,9 @@ fn the_mirror_map_agrees_with_the_physics() {
 /// no episode visited costs what a run cut at the cap costs.
 #[test]
 fn q_fallback_is_used_only_inside_the_learners_belief() {
-    let scenario = scenario("peg_in_hole", Some("ci"));
+    // The shipped scenario prices unseen entries as improper runs; this test is about `q`.
+    let mut scenario = scenario("peg_in_hole", Some("ci"));
+    scenario.jtables.fallback = tenon::scenario::Fallback::Q;
     let out = super::common::run(&scenario);
     let unknown = scenario.jtables.truncated_cost + f64::from(scenario.jtables.step_cap) * scenario.costs.step;
     let q = &out.learned_by("robust-left").q;
