@@ -30,6 +30,9 @@ fn config(cases: u32) -> Config {
         cases,
         failure_persistence: Some(Box::new(FileFailurePersistence::Direct(REGRESSIONS))),
         max_shrink_time: 120_000,
+        // The run test keeps only edits that load and stay small (≈ 2 % of them); proptest's
+        // default of 1,024 rejects let a 20-case run fail by chance (twice on 2026-12-17).
+        max_global_rejects: 65_536,
         ..Config::default()
     }
 }

@@ -271,13 +271,14 @@ fn g() { crate::run_scenario(); let _: crate::Scenario; }
     let mut got = crate_paths(text);
     got.retain(|(n, _)| ORDER.contains(&n.as_str()));
     assert_eq!(got, want.iter().map(|(n, l)| (n.to_string(), *l)).collect::<Vec<_>>());
-    let root = [("run_scenario".to_string(), 10), ("Scenario".to_string(), 2)];
+    let at = |m: &str| ORDER.iter().position(|o| *o == m).unwrap();
+    let root = [("run_scenario".to_string(), at("pipeline")), ("Scenario".to_string(), at("scenario"))];
     let grid = ORDER.iter().position(|m| *m == "grid").unwrap();
     let lines: Vec<usize> = downstream_uses(grid, text, &root).into_iter().map(|(l, _)| l).collect();
     assert_eq!(lines, vec![2, 2, 3, 6, 6, 8, 12, 13]);
     assert_eq!(
         root_items("pub use error::{Error, Result};\npub fn run(x: pipeline::Job, r: &mut record::Recorder) { model::go() }"),
-        vec![("Error".to_string(), 0), ("Result".to_string(), 0), ("run".to_string(), 10)]
+        vec![("Error".to_string(), at("error")), ("Result".to_string(), at("error")), ("run".to_string(), at("pipeline"))]
     );
 }
 
