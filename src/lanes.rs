@@ -110,8 +110,6 @@ struct OrderedState<'r> {
     /// False once the recorder had no scratch file or a write to it failed: from then on
     /// waiting records stay in memory (nothing is lost, memory is no longer bounded).
     may_spill: bool,
-    /// Segments written to the scratch file and not yet replayed; the file is emptied at 0.
-    live_segments: usize,
 }
 
 /// Streams the records of parallel work to one recorder in index order while it runs (see the
@@ -131,17 +129,7 @@ impl<'r> Ordered<'r> {
     pub fn with_memory_limit(rec: &'r mut (dyn Recorder + Send), lanes: usize, memory_limit: usize) -> Ordered<'r> {
         let level = Level::ALL.into_iter().rev().find(|l| rec.wants(*l));
         let lanes = (0..lanes).map(|_| LaneState::default()).collect();
-        let state = OrderedState {
-            rec,
-            head: 0,
-            lanes,
-            pending_bytes: 0,
-            memory_limit,
-            scratch: None,
-            scratch_end: 0,
-            may_spill: true,
-            live_segments: 0,
-        };
+        let state = OrderedState { rec, head: 0, lanes, pending_bytes: 0, memory_limit, scratch: None, scratch_end: 0, may_spill: true };
         Ordered { state: std::sync::Mutex::new(state), level }
     }
 
@@ -161,9 +149,10 @@ impl<'r> Ordered<'r> {
             replay_event(st.rec, event);
             return;
         }
-        st.pending_bytes += event.bytes();
+        let bytes = event.bytes();
+        st.pending_bytes += bytes;
         let lane = &mut st.lanes[index];
-        lane.pending_bytes += event.bytes();
+        lane.pending_bytes += bytes;
         lane.pending.push(event);
         if st.pending_bytes > st.memory_limit && st.may_spill {
             st.spill();
@@ -211,7 +200,6 @@ impl OrderedState<'_> {
             self.pending_bytes -= lane.pending_bytes;
             lane.pending_bytes = 0;
             lane.pending.clear();
-            self.live_segments += 1;
         }
     }
 
@@ -226,10 +214,9 @@ impl OrderedState<'_> {
                     "records of parallel work kept in a scratch file did not read back ({len} bytes at offset {offset})"
                 ))),
             }
-            self.live_segments -= 1;
         }
-        if self.live_segments == 0
-            && self.scratch_end > 0
+        if self.scratch_end > 0
+            && self.lanes.iter().all(|l| l.segments.is_empty())
             && let Some(file) = &self.scratch
             && file.set_len(0).is_ok()
         {

@@ -25,10 +25,10 @@ pub fn logged_policies(log: &RunLog, names: &Names) -> Result<BTreeMap<PolicyId,
 }
 
 /// The J table of every policy in one of `scenario`'s policy sets, from its rows in `log`, with
-/// `scenario`'s cap fallback for states no cell visited; a table of another shape than the
+/// `scenario`'s fallback value for states no cell visited; a table of another shape than the
 /// scenario's θ grid and model is refused, naming it.
 pub fn logged_jtables(log: &RunLog, scenario: &Scenario, names: &Names) -> Result<BTreeMap<PolicyId, JTable>> {
-    let fallback = f64::from(scenario.jtables.step_cap) * scenario.costs.step;
+    let fallback = crate::learn::unvisited_value(&scenario.jtables, scenario.costs.step);
     let cells = scenario.theta.grid.edges.len() as u32 - 1;
     let states = crate::model::describe(scenario).num_states();
     let mut tables = BTreeMap::new();

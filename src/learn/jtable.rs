@@ -178,14 +178,20 @@ fn estimate_cell<M: Model>(input: &JTableInput<'_, M>, cell: usize, fallback: f6
     (value, visits, transitions)
 }
 
+/// The value of an entry no J episode visited where no Q table stands in (the table's stored
+/// `fallback`): step cap × step cost, plus `truncated_cost` under the `improper` fallback.
+pub fn unvisited_value(spec: &JTableSpec, step_cost: f64) -> f64 {
+    let cap = f64::from(spec.step_cap) * step_cost;
+    match spec.fallback {
+        Fallback::Improper => spec.truncated_cost + cap,
+        Fallback::Cap | Fallback::Q => cap,
+    }
+}
+
 /// J for the input's policy on every cell, cells in parallel, merged in cell order.
 pub fn estimate_jtable<M: Model>(input: &JTableInput<'_, M>) -> JTable {
     use rayon::prelude::*;
-    let cap = f64::from(input.spec.step_cap) * input.step_cost;
-    let fallback = match input.spec.fallback {
-        Fallback::Improper => input.spec.truncated_cost + cap,
-        Fallback::Cap | Fallback::Q => cap,
-    };
+    let fallback = unvisited_value(input.spec, input.step_cost);
     let rows: Vec<_> = (0..input.theta_grid.cells())
         .into_par_iter()
         .map(|cell| {

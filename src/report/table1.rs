@@ -115,11 +115,11 @@ pub fn success_by_cell(scenario: &Scenario, rows: &[TableRow]) -> String {
     if cells == 0 || rows.is_empty() {
         return String::new();
     }
-    let cell_of = |mid: f64| edges.windows(2).position(|w| mid < w[1]).unwrap_or(cells - 1);
+    let grid = crate::grid::ThetaGrid::of(&scenario.theta);
     let per_cell = |t: &Tally| {
         let mut counts = vec![(0u32, 0u32); cells];
         for b in &t.bins {
-            let c = &mut counts[cell_of(0.5 * (b.low + b.high))];
+            let c = &mut counts[grid.cell_of(0.5 * (b.low + b.high))];
             c.0 += b.success;
             c.1 += b.episodes;
         }

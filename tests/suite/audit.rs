@@ -248,12 +248,13 @@ fn reuse_from_the_jtables_reruns_them_with_the_digests_of_a_full_run() {
     let (a, b, c, d) = (dir.join("a"), dir.join("b"), dir.join("c"), dir.join("d"));
     run_ci(&tiger, &a, "episodes");
     let digests = |run: &Path| std::fs::read_to_string(run.join("digests.json")).unwrap();
-    let reuse = |out: &Path, extra: &[&str]| {
+    // tiger's ci profile into `out`, with `extra` arguments.
+    let run = |out: &Path, extra: &[&str]| {
         let mut args = vec!["run", tiger.to_str().unwrap(), "--profile", "ci", "--out", out.to_str().unwrap()];
-        args.extend(["--reuse", a.to_str().unwrap(), "--from", "jtable"]);
         args.extend(extra);
         tenon(&args)
     };
+    let reuse = |out: &Path, extra: &[&str]| run(out, &[&["--reuse", a.to_str().unwrap(), "--from", "jtable"], extra].concat());
     let (code, out, err) = reuse(&b, &[]);
     assert_eq!(code, 0, "{err}");
     assert!(out.contains("policies reused from") && out.contains("(learn stage not run)"), "{out}");
@@ -265,7 +266,7 @@ fn reuse_from_the_jtables_reruns_them_with_the_digests_of_a_full_run() {
 
     // Fewer J episodes: the digests of a full run with the same setting, not a's.
     let fewer = "jtables.episodes_per_cell=10000";
-    let (code, _, err) = tenon(&["run", tiger.to_str().unwrap(), "--profile", "ci", "--out", c.to_str().unwrap(), "--set", fewer]);
+    let (code, _, err) = run(&c, &["--set", fewer]);
     assert_eq!(code, 0, "{err}");
     let (code, _, err) = reuse(&d, &["--set", fewer]);
     assert_eq!(code, 0, "{err}");
@@ -274,18 +275,7 @@ fn reuse_from_the_jtables_reruns_them_with_the_digests_of_a_full_run() {
 
     // The same change without --from jtable, a learner change, and the q fallback: refused.
     let e = dir.join("e");
-    let (code, _, err) = tenon(&[
-        "run",
-        tiger.to_str().unwrap(),
-        "--profile",
-        "ci",
-        "--out",
-        e.to_str().unwrap(),
-        "--reuse",
-        a.to_str().unwrap(),
-        "--set",
-        fewer,
-    ]);
+    let (code, _, err) = run(&e, &["--reuse", a.to_str().unwrap(), "--set", fewer]);
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("jtables.episodes_per_cell") && err.contains("only [trees], [replanners] and [evaluation] may differ"), "{err}");
     let (code, _, err) = reuse(&e, &["--set", "learners.robust.episodes=4000"]);
