@@ -3,7 +3,8 @@
 //!
 //! Method: every-visit Monte Carlo per θ cell. For each cell, `episodes_per_cell` episodes draw θ
 //! from the prior restricted to the cell and a start from the model's `initial` distribution,
-//! run π to the step cap, and every visit of s adds the cost that followed it. A state never
+//! take up to `random_prefix` random actions (uncounted), run π to the step cap, and every visit
+//! of s adds the cost that followed it. A state never
 //! visited under (π, i) gets the scenario's fallback: `cap` (step cap × step cost, the cost of
 //! an episode that never ends) or `q` (min_u Q^π(s, u) from the policy's own table, the paper's
 //! reconstruction, §2.11). Q^π estimates the cost under the learner's own belief, so it stands in
@@ -124,18 +125,24 @@ pub struct QFallback<'a> {
     pub covers: &'a [bool],
 }
 
-/// Follows the policy and keeps (state, cost) of every step.
+/// Takes `prefix` uniformly random actions, then follows the policy; keeps (state, cost) of every
+/// step after the prefix.
 struct Visits<'a> {
     policy: &'a Policy,
+    prefix: u32,
+    taken: u32,
     visited: Vec<(u32, f64)>,
 }
 
 impl<M: Model> Driver<M> for Visits<'_> {
-    fn act(&mut self, _model: &M, s: u32, _x: &M::State, _rng: &mut Stream) -> u32 {
-        self.policy.act(s)
+    fn act(&mut self, model: &M, s: u32, _x: &M::State, rng: &mut Stream) -> u32 {
+        self.taken += 1;
+        if self.taken <= self.prefix { rng.below(model.actions().len() as u32) } else { self.policy.act(s) }
     }
     fn after(&mut self, step: &Step<'_, M::State>) {
-        self.visited.push((step.s, step.transition.cost));
+        if step.t >= self.prefix {
+            self.visited.push((step.s, step.transition.cost));
+        }
     }
 }
 
@@ -148,13 +155,16 @@ fn estimate_cell<M: Model>(input: &JTableInput<'_, M>, cell: usize, fallback: f6
     let mut visits = vec![0u32; states];
     let mut transitions = 0u64;
     if theta_grid.mass[cell] > 0.0 {
-        let mut visits_of = Visits { policy, visited: Vec::with_capacity(spec.step_cap as usize) };
+        let mut visits_of = Visits { policy, prefix: 0, taken: 0, visited: Vec::with_capacity(spec.step_cap as usize) };
         for k in 0..spec.episodes_per_cell {
             let mut rng = Stream::derive(seed, "jtable", &policy.name, ((cell as u64) << 32) | u64::from(k));
             let theta = grid::sample_in_cell(prior, theta_grid, cell, &mut rng);
             let start = model.initial(spec.initial, theta, &mut rng);
+            // No draw without a prefix: a scenario without the key keeps its streams.
+            visits_of.prefix = if spec.random_prefix > 0 { rng.below(spec.random_prefix + 1) } else { 0 };
+            visits_of.taken = 0;
             visits_of.visited.clear();
-            let ending = simulate(model, theta, start, spec.step_cap, &mut rng, &mut visits_of);
+            let ending = simulate(model, theta, start, visits_of.prefix + spec.step_cap, &mut rng, &mut visits_of);
             transitions += u64::from(ending.steps);
             let mut to_go = if ending.outcome != Outcome::Running { 0.0 } else { spec.truncated_cost };
             for (s, cost) in visits_of.visited.iter().rev() {

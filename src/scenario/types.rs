@@ -208,6 +208,17 @@ pub struct JTableSpec {
     /// as improper: 1e5 for the peg; 0 keeps the truncated sum).
     pub truncated_cost: f64,
     pub fallback: Fallback,
+    /// Each J episode first takes k uniformly random actions from its `initial` start, k uniform
+    /// in 0..=random_prefix, and only the policy's steps after them count (the step cap is the
+    /// policy's). With `initial = "start"` and the deepest tree's D, J's visits fall where a tree
+    /// hands over: states up to D actions from s0 (issue 10, finding 4). 0, the default, is no
+    /// prefix; it is left out of the canonical form, so scenarios without the key hash as before.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub random_prefix: u32,
+}
+
+fn is_zero(n: &u32) -> bool {
+    *n == 0
 }
 
 /// The J value of a (policy, cell, state) that no J-table episode visited.

@@ -219,6 +219,13 @@ pub fn validate(s: &Scenario) -> Check {
     count("jtables.episodes_per_cell", s.jtables.episodes_per_cell, limits::EPISODES)?;
     finite("jtables.truncated_cost", s.jtables.truncated_cost)?;
     count("jtables.step_cap", s.jtables.step_cap, limits::STEP_CAP)?;
+    if s.jtables.random_prefix > limits::DEPTH {
+        return Err(Invalid::at(
+            "jtables.random_prefix",
+            format!("at most {} random actions", limits::DEPTH),
+            s.jtables.random_prefix.to_string(),
+        ));
+    }
     let sets: BTreeSet<&str> = s.policy_sets.keys().map(String::as_str).collect();
     for (name, t) in &s.trees {
         let p = format!("trees.{name}");

@@ -295,3 +295,41 @@ fn the_improper_fallback_prices_every_unvisited_entry_as_a_run_cut_at_the_cap() 
     }
     assert!(unvisited > 0, "the chain's J tables leave some entries unvisited");
 }
+
+/// `random_prefix`: J episodes from the start that first take up to 3 random actions reach states
+/// a fast policy never meets from the start (the lanes a probe shows), and every entry they visit
+/// is the policy's exact cost-to-go (a fast policy's outcomes are deterministic: equal to the bit).
+#[test]
+fn a_random_prefix_visits_more_states_and_keeps_every_visited_value_exact() {
+    let mut plain = scenario("chain", Some("ci"));
+    plain.jtables.initial = tenon::scenario::Initial::Start;
+    plain.jtables.episodes_per_cell = 2000;
+    let mut prefixed = plain.clone();
+    prefixed.jtables.random_prefix = 3;
+    let (a, b) = (run(&plain), run(&prefixed));
+    let seen = |visits: &[u32]| visits.iter().filter(|n| **n > 0).count();
+    let mut fast = 0;
+    for (id, tb) in &b.jtables {
+        let ta = &a.jtables[id];
+        assert!(
+            seen(&tb.visits) > seen(&ta.visits),
+            "{}: {} entries seen, {} without the prefix",
+            tb.policy,
+            seen(&tb.visits),
+            seen(&ta.visits)
+        );
+        if !tb.policy.starts_with("fast-") {
+            continue;
+        }
+        fast += 1;
+        for theta in 0..3 {
+            let exact = chain_j(&b.policy(&tb.policy).actions, theta, plain.jtables.step_cap);
+            for s in 0..STATES {
+                if tb.visits[theta * STATES + s] > 0 {
+                    assert_eq!(tb.get(theta, s as u32), exact[s], "{} θ {theta} state {s}", tb.policy);
+                }
+            }
+        }
+    }
+    assert_eq!(fast, 3);
+}

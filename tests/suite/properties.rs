@@ -664,6 +664,7 @@ fn assert_within_bounds(s: &Scenario) {
     }
     count("jtables.episodes_per_cell", s.jtables.episodes_per_cell, limits::EPISODES);
     count("jtables.step_cap", s.jtables.step_cap, limits::STEP_CAP);
+    assert!(s.jtables.random_prefix <= limits::DEPTH, "jtables.random_prefix = {}", s.jtables.random_prefix);
     for (name, t) in &s.trees {
         count(&format!("trees.{name}.depth"), t.depth, limits::DEPTH);
         count(&format!("trees.{name}.simulations"), t.simulations, limits::EPISODES);

@@ -279,6 +279,12 @@ fn a_batch_of_no_simulations_is_refused() {
     assert_names(&e, 60, "trees.tree-d3.batch", "expected a positive count, found 0");
 }
 
+#[test]
+fn a_random_prefix_longer_than_the_deepest_tree_allowed_is_refused() {
+    let e = check_broken("prefix", "truncated_cost = 0.0\n", "truncated_cost = 0.0\nrandom_prefix = 101\n");
+    assert_names(&e, 56, "jtables.random_prefix", "expected at most 100 random actions, found 101");
+}
+
 /// `tenon check tiger.toml --profile ci ARGS…`, which must be refused with exit 2 and nothing on
 /// stdout; returns stderr.
 fn refused_override(args: &[&str]) -> String {
