@@ -226,6 +226,18 @@ pub struct EpisodeRecord {
     /// For deployed trees: the step at which the tree handed over.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub switch_step: Option<u32>,
+    /// For deployed trees: the tree node it handed over at (absent when the history had left
+    /// the tree the step before).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub switch_node: Option<u32>,
+    /// For deployed trees with a Bayesian leaf: the cost the leaf rule expected from the
+    /// handover on (the posterior-weighted J of `switched_to` in the state there).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub switch_predicted: Option<f64>,
+    /// For deployed trees: the cost of the steps before the handover (the realised rest is
+    /// `cost` minus this).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub switch_spent: Option<f64>,
     /// For replanners: how many times the chosen policy changed.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub policy_changes: Option<u32>,

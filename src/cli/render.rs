@@ -110,7 +110,7 @@ fn write_figure1(model: &PegInHole, drawn: &[Drawn], dir: &Path, columns: usize)
         .iter()
         .map(|d| {
             let switch = match &d.handover {
-                Some(crate::learn::Handover::Switched { policy, step }) => format!(", → {policy} at step {step}"),
+                Some(crate::learn::Handover::Switched { policy, step, .. }) => format!(", → {policy} at step {step}"),
                 Some(crate::learn::Handover::Replanned { last, changes }) => format!(", last {last} after {changes} changes"),
                 None => String::new(),
             };

@@ -3,9 +3,10 @@
 
 use crate::error::{Error, Result};
 use crate::log::{RunLog, read_run};
+use crate::record::{EpisodeRecord, Stage, Topic};
 use crate::report::{
-    ExplorerTree, LoggedTree, Page, Selection, TableRow, figure2_series, figure2_svg, learner_of, report_html, table1, write_atomic,
-    write_figure,
+    ExplorerTree, LoggedTree, Page, Selection, TableRow, figure2_series, figure2_svg, handed_of_records, handovers_md, learner_of,
+    report_html, table1, write_atomic, write_figure,
 };
 use crate::scenario::{Names, Scenario};
 use clap::Args;
@@ -35,6 +36,9 @@ pub fn report(args: ReportArgs) -> Result<()> {
     let md = table1(&scenario, &rows);
     let dir = file.parent().unwrap_or(Path::new("."));
     write_atomic(&dir.join("table1.md"), &md)?;
+    if let Some(handovers) = logged_handovers(&log, &scenario)? {
+        write_atomic(&dir.join("handovers.md"), &handovers)?;
+    }
     let mut figures = Vec::new();
     if let Some(svg) = read_beside(dir, "figure1.svg")? {
         figures.push(("Figure 1 (written by tenon run or tenon render)".to_string(), svg));
@@ -65,6 +69,17 @@ pub fn report(args: ReportArgs) -> Result<()> {
     print!("{md}");
     eprintln!("wrote {}", dir.join("report.html").display());
     Ok(())
+}
+
+/// handovers.md from the log's evaluation episodes (`None` when the log holds none, below
+/// `--log episodes`, or no row handed over with a prediction).
+fn logged_handovers(log: &RunLog, scenario: &Scenario) -> Result<Option<String>> {
+    let mut rows = Vec::new();
+    for row in &scenario.evaluation.policies {
+        let records: Vec<EpisodeRecord> = log.records(&Topic::episode(Stage::Eval, row))?;
+        rows.push((row.clone(), records.len() as u32, handed_of_records(&records)));
+    }
+    Ok(handovers_md(&rows, scenario.costs.outside))
 }
 
 /// A file `tenon run` may have left beside the log; `None` if it is not there.

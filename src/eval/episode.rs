@@ -24,6 +24,23 @@ pub struct EpisodeResult {
     pub steps: u32,
     pub cost: f64,
     pub outcome: Outcome,
+    /// A deployed tree's handover. A diagnostic, outside the row's digest (serde skips it), so
+    /// a row hashes as it did before it was kept.
+    #[serde(skip)]
+    pub switch: Option<Switch>,
+}
+
+/// Where a deployed tree handed over in one episode, and what it expected from there on.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Switch {
+    pub policy: String,
+    pub step: u32,
+    /// The tree node (`None`: the history had left the tree).
+    pub node: Option<u32>,
+    /// The leaf rule's expected cost from the handover on (`None` for a rollout handoff).
+    pub predicted: Option<f64>,
+    /// The cost of the steps before the handover.
+    pub spent: f64,
 }
 
 /// One row: every episode in index order, and the tally over them.
@@ -45,6 +62,8 @@ struct Play<'a, C, R> {
     topic: &'a Topic,
     episode: u32,
     theta: f64,
+    /// The cost before each step (entry t: steps 0..t), in step order.
+    spent: Vec<f64>,
 }
 
 impl<M: Model, C: Controller, R: Recorder> Driver<M> for Play<'_, C, R> {
@@ -54,6 +73,8 @@ impl<M: Model, C: Controller, R: Recorder> Driver<M> for Play<'_, C, R> {
     fn after(&mut self, step: &Step<'_, M::State>) {
         self.ctl.observe(step.action, step.outcome);
         self.rec.record_with(self.topic, || step.record(self.episode, self.theta));
+        let before = self.spent.last().copied().unwrap_or(0.0);
+        self.spent.push(before + step.transition.cost);
     }
 }
 
@@ -77,16 +98,26 @@ fn run_episode<M: Model, C: Controller>(
     let mut rng = Stream::derive(seed, "eval", row, u64::from(k));
     let start = model.initial(spec.start, theta, &mut rng);
     ctl.begin();
-    let ending = {
-        let mut play = Play { ctl: &mut *ctl, rec: &mut *rec, topic: &topics.transition, episode: k, theta };
-        simulate(model, theta, start, spec.step_cap, &mut rng, &mut play)
+    let (ending, spent) = {
+        let mut play = Play { ctl: &mut *ctl, rec: &mut *rec, topic: &topics.transition, episode: k, theta, spent: vec![0.0] };
+        (simulate(model, theta, start, spec.step_cap, &mut rng, &mut play), play.spent)
+    };
+    let handover = ctl.handover();
+    let switch = match &handover {
+        Some(Handover::Switched { policy, step, node, predicted }) => {
+            Some(Switch { policy: policy.clone(), step: *step, node: *node, predicted: *predicted, spent: spent[*step as usize] })
+        }
+        _ => None,
     };
     rec.record_with(&topics.episode, || {
         let mut record = ending.record(k, theta);
-        match ctl.handover() {
-            Some(Handover::Switched { policy, step }) => {
+        match handover {
+            Some(Handover::Switched { policy, step, node, predicted }) => {
                 record.switched_to = Some(policy);
                 record.switch_step = Some(step);
+                record.switch_node = node;
+                record.switch_predicted = predicted;
+                record.switch_spent = switch.as_ref().map(|s| s.spent);
             }
             Some(Handover::Replanned { last, changes }) => {
                 record.switched_to = Some(last);
@@ -97,7 +128,7 @@ fn run_episode<M: Model, C: Controller>(
         record
     });
     rec.boundary();
-    EpisodeResult { theta, steps: ending.steps, cost: ending.cost, outcome: ending.outcome }
+    EpisodeResult { theta, steps: ending.steps, cost: ending.cost, outcome: ending.outcome, switch }
 }
 
 /// The settings every row of one evaluation shares.

@@ -108,7 +108,7 @@ mod tests {
 
     #[test]
     fn tally_counts_and_bins() {
-        let ep = |theta, steps, outcome| EpisodeResult { theta, steps, cost: f64::from(steps), outcome };
+        let ep = |theta, steps, outcome| EpisodeResult { theta, steps, cost: f64::from(steps), outcome, switch: None };
         let eps = [ep(-1.0, 3, Outcome::Goal), ep(1.0, 5, Outcome::Goal), ep(1.5, 50, Outcome::Running), ep(0.5, 2, Outcome::Outside)];
         let t = Tally::new(&eps, &[-2.0, 0.0, 2.0]);
         assert_eq!((t.success, t.outside, t.over, t.episodes), (2, 1, 1, 4));

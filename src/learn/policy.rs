@@ -116,8 +116,10 @@ pub trait Controller {
 /// How a controller that can change policy ended an episode.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Handover {
-    /// A deployed tree handed over to `policy` at step `step`.
-    Switched { policy: String, step: u32 },
+    /// A deployed tree handed over to `policy` at step `step`, at tree node `node` (`None`: the
+    /// step before left the tree), where its leaf rule expected the rest to cost `predicted`
+    /// (the posterior-weighted J of `policy` in the state there; `None` for a rollout handoff).
+    Switched { policy: String, step: u32, node: Option<u32>, predicted: Option<f64> },
     /// A replanner's last choice, and how many times its choice changed.
     Replanned { last: String, changes: u32 },
 }

@@ -41,6 +41,11 @@ impl Outcome {
             Outcome::Outside => "outside",
         }
     }
+
+    /// The outcome a log record names ([`Outcome::name`]'s inverse).
+    pub fn from_name(name: &str) -> Option<Outcome> {
+        [Outcome::Running, Outcome::Goal, Outcome::Outside].into_iter().find(|o| o.name() == name)
+    }
 }
 
 /// One transition's result. The cost is the model's, set from the scenario's `[costs]`.

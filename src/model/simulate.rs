@@ -85,6 +85,9 @@ impl Ending {
             outcome: self.outcome.name().to_string(),
             switched_to: None,
             switch_step: None,
+            switch_node: None,
+            switch_predicted: None,
+            switch_spent: None,
             policy_changes: None,
         }
     }

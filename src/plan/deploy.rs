@@ -32,7 +32,7 @@ pub struct Deployed<'a> {
     /// The policy followed since the handover.
     follow: Option<&'a Policy>,
     t: u32,
-    switch: Option<(String, u32)>,
+    switch: Option<Handover>,
 }
 
 impl<'a> Deployed<'a> {
@@ -41,20 +41,21 @@ impl<'a> Deployed<'a> {
     }
 
     fn switch_to(&mut self, s: u32) {
-        let policy = match &self.handoff {
-            Handoff::Rollout(p) => *p,
+        let (policy, predicted) = match &self.handoff {
+            Handoff::Rollout(p) => (*p, None),
             Handoff::BestOf { jtables, policies } => {
                 let belief = match (&self.belief, self.node) {
                     (Some(b), _) => b.clone(),
                     (None, Some(node)) => posterior(self.tree, self.prior, node),
                     (None, None) => self.prior.to_vec(),
                 };
-                policies[best_policy(&belief, jtables, s).policy]
+                let best = best_policy(&belief, jtables, s);
+                (policies[best.policy], Some(best.value))
             }
         };
         self.follow = Some(policy);
-        self.node = None;
-        self.switch = Some((policy.name.clone(), self.t));
+        let node = self.node.take().map(|n| n.index() as u32);
+        self.switch = Some(Handover::Switched { policy: policy.name.clone(), step: self.t, node, predicted });
     }
 }
 
@@ -90,7 +91,7 @@ impl Controller for Deployed<'_> {
     }
 
     fn handover(&self) -> Option<Handover> {
-        self.switch.clone().map(|(policy, step)| Handover::Switched { policy, step })
+        self.switch.clone()
     }
 }
 
@@ -162,9 +163,17 @@ mod tests {
     /// replanner.
     fn switched(c: &impl Controller) -> Option<(String, u32)> {
         c.handover().map(|h| match h {
-            Handover::Switched { policy, step } => (policy, step),
+            Handover::Switched { policy, step, .. } => (policy, step),
             Handover::Replanned { last, changes } => (last, changes),
         })
+    }
+
+    /// A deployed tree's handover node and the J its leaf rule predicted there.
+    fn predicted(c: &impl Controller) -> (Option<u32>, Option<f64>) {
+        match c.handover() {
+            Some(Handover::Switched { node, predicted, .. }) => (node, predicted),
+            other => panic!("not a deployed tree's handover: {other:?}"),
+        }
     }
     use crate::learn::PolicySource;
     use crate::scenario::Condition;
@@ -262,6 +271,10 @@ mod tests {
         // left), whose u1 it plays from then on.
         assert_eq!(play(&mut d, &[(0, Some(1)), (1, Some(1)), (1, Some(0)), (0, Some(1)), (1, None)]), vec![1, 0, 1, 1, 1]);
         assert_eq!(switched(&d), Some(("right".to_string(), 2)));
+        // right at s1 costs 4(1 − p) = 8/17 under n2's posterior.
+        let (node, value) = predicted(&d);
+        assert_eq!(node, Some(2));
+        assert!((value.unwrap() - 8.0 / 17.0).abs() <= 1e-15, "{value:?}");
     }
 
     #[test]
@@ -273,6 +286,7 @@ mod tests {
         // would pick right). Then left's u0, even in s1 where it is still the best.
         assert_eq!(play(&mut d, &[(0, Some(0)), (0, Some(1)), (1, Some(1)), (1, None)]), vec![1, 0, 0, 0]);
         assert_eq!(switched(&d), Some(("left".to_string(), 1)));
+        assert_eq!(predicted(&d), (None, Some(0.75)), "off the tree: left at s0 costs 3p = 3/4");
         // Off at n1 (u0 → s0 unseen): p = 3/5, in s0 right (0.8 < 1.8). Later in s1, where that
         // belief would now pick left (0.6 < 1.6), it keeps right: one switch per episode.
         assert_eq!(play(&mut d, &[(0, Some(1)), (1, Some(0)), (0, Some(1)), (1, Some(1)), (1, None)]), vec![1, 0, 1, 1, 1]);
@@ -313,6 +327,7 @@ mod tests {
         let mut d = Deployed::new(&t, &PRIOR, Handoff::Rollout(&roll));
         assert_eq!(play(&mut d, &[(0, Some(1)), (1, Some(1)), (1, Some(0)), (0, None)]), vec![1, 0, 0, 1]);
         assert_eq!(switched(&d), Some(("roll".to_string(), 2)));
+        assert_eq!(predicted(&d), (Some(2), None), "a rollout handoff predicts nothing");
         assert_eq!(play(&mut d, &[(0, Some(0)), (1, None)]), vec![1, 0]);
         assert_eq!(switched(&d), Some(("roll".to_string(), 1)));
     }

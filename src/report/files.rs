@@ -2,6 +2,7 @@
 //! that exists is complete.
 
 use super::figure2::{PALETTE, Series, figure2_svg, parse_colour};
+use super::handovers::{handed_of_eval, handovers_md};
 use super::png::png_of;
 use super::table1::{TableRow, learner_of, table1, timings_md};
 use crate::error::{Error, Result};
@@ -44,6 +45,10 @@ pub fn write_run_dir(dir: &Path, scenario: &Scenario, out: &RunOutput, threads: 
     write_atomic(&dir.join("digests.json"), &digests)?;
     write_atomic(&dir.join("table1.md"), &table1(scenario, &table_rows(out)))?;
     write_atomic(&dir.join("timings.md"), &timings_md(&out.timings, threads, peak_memory_bytes))?;
+    let handed: Vec<_> = out.evals.iter().map(|e| (e.row.clone(), e.tally.episodes, handed_of_eval(e))).collect();
+    if let Some(md) = handovers_md(&handed, scenario.costs.outside) {
+        write_atomic(&dir.join("handovers.md"), &md)?;
+    }
     if out.evals.iter().any(|e| e.tally.bins.len() > 1) {
         let series = figure2_series(scenario, out.evals.iter().map(|e| (e.row.as_str(), &e.tally)));
         write_figure(dir, "figure2", &figure2_svg(&series, scenario.evaluation.step_cap))?;

@@ -17,8 +17,18 @@ use std::path::{Path, PathBuf};
 
 /// Every file a run writes into its directory (each also exists as `<name>.part` while it is
 /// being written).
-pub const RUN_FILES: [&str; 9] =
-    ["run.mcap", "digests.json", "table1.md", "timings.md", "figure1.svg", "figure1.png", "figure2.svg", "figure2.png", "report.html"];
+pub const RUN_FILES: [&str; 10] = [
+    "run.mcap",
+    "digests.json",
+    "table1.md",
+    "timings.md",
+    "handovers.md",
+    "figure1.svg",
+    "figure1.png",
+    "figure2.svg",
+    "figure2.png",
+    "report.html",
+];
 
 /// The lock file's name inside a run directory.
 pub const LOCK_FILE: &str = ".tenon.lock";
