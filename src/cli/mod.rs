@@ -5,6 +5,7 @@ mod check;
 mod compare;
 mod diff;
 mod progress;
+mod publish;
 mod recover;
 mod render;
 mod replay;
@@ -23,7 +24,7 @@ const EXIT_CODES: &str = "Exit codes:
   0  success
   1  error (file system, log writer)
   2  usage or invalid input (a scenario or run file with a problem; the message names the file, line/offset and field)
-  3  divergence (a replay or golden comparison found a difference)
+  3  divergence (a replay, or a run checked with --expect against a published run, found a difference)
   4  verified, but incomplete (a replay matched every record of a partial or recovered file)";
 
 #[derive(Parser)]
@@ -53,6 +54,8 @@ enum Command {
     Render(render::RenderArgs),
     /// A valid run file from a killed run's `.part` file: every complete record, re-indexed.
     Recover(recover::RecoverArgs),
+    /// A finished run's rounded Table 1 and exact digests as a golden JSON file, for `tenon run --expect`.
+    Publish(publish::PublishArgs),
 }
 
 /// Parses the command line, runs the command, and maps errors to the exit-code table.
@@ -68,6 +71,7 @@ pub fn main() -> ExitCode {
         Command::Report(args) => report::report(args),
         Command::Render(args) => render::render(args),
         Command::Recover(args) => recover::recover(args),
+        Command::Publish(args) => publish::publish(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

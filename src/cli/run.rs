@@ -4,7 +4,7 @@ use super::progress::Bars;
 use crate::error::Result;
 use crate::log::{McapRecorder, RunMetadata, read_run};
 use crate::record::{NullRecorder, Recorder};
-use crate::report::{RunDir, table_rows, table1, timings_md, write_run_dir};
+use crate::report::{RunDir, digest_differences, golden_digests, table_rows, table1, timings_md, write_run_dir};
 use crate::scenario::declared_profiles;
 use clap::Args;
 use std::path::PathBuf;
@@ -40,6 +40,11 @@ pub struct RunArgs {
     /// jtables.fallback = "q", which needs the learners' Q tables)
     #[arg(long, requires = "reuse", value_parser = ["jtable", "tree"])]
     from: Option<String>,
+    /// A published run (`tenon publish`, e.g. golden/peg_in_hole.paper.json) this run must equal
+    /// bit for bit: refused before it starts if the resolved scenario is not the published one;
+    /// after it, every stage digest is compared (exit 3 naming the stages that differ).
+    #[arg(long, value_name = "GOLDEN.json")]
+    expect: Option<PathBuf>,
     /// Replace the run already in `--out` (its files are removed first). Without it, a directory
     /// that holds a finished or killed run is refused.
     #[arg(long)]
@@ -64,6 +69,10 @@ pub fn run(args: RunArgs) -> Result<()> {
             let digest = log.digests().remove("run").unwrap_or_else(|| "?".into());
             Some((upstream, format!("{} (run digest {digest})", file.display())))
         }
+        None => None,
+    };
+    let expected = match &args.expect {
+        Some(path) => Some((path, published_digests(path, &scenario)?)),
         None => None,
     };
     let dir = args.out.unwrap_or_else(|| PathBuf::from(format!("runs/{}-{}-{}", scenario.name, profile_name, scenario.seed)));
@@ -140,7 +149,50 @@ pub fn run(args: RunArgs) -> Result<()> {
     println!("{}", table1(&scenario, &table_rows(&out)));
     println!("{}", timings_md(&out.timings, threads, peak));
     println!("run digest {}", out.digests["run"]);
-    Ok(())
+    match expected {
+        Some((path, published)) => compare_published(path, &published, &out.digests),
+        None => Ok(()),
+    }
+}
+
+/// The stage digests of the published run in `path`; refused (exit 2) if the file is no golden
+/// file or was published from another resolved scenario, which could never match.
+fn published_digests(path: &std::path::Path, scenario: &crate::Scenario) -> Result<std::collections::BTreeMap<String, String>> {
+    let text = std::fs::read_to_string(path).map_err(|e| crate::Error::io(path, e))?;
+    let bad = |what: String| crate::Error::Usage(format!("--expect {}: expected {what}", path.display()));
+    let json: serde_json::Value =
+        serde_json::from_str(&text).map_err(|e| bad(format!("a golden JSON file (tenon publish), found: {e}")))?;
+    let digests = golden_digests(&json).map_err(|what| bad(what.to_string()))?;
+    if digests["scenario"] != scenario.digest() {
+        return Err(bad(format!(
+            "this run's resolved scenario; it was published from scenario digest {} ({}), this run's is {}: another scenario file, profile, seed or --set",
+            digests["scenario"],
+            json.get("source").and_then(|s| s.as_str()).unwrap_or("source not given"),
+            scenario.digest()
+        )));
+    }
+    Ok(digests)
+}
+
+/// Ok if every stage digest equals the published one; else a divergence naming them.
+fn compare_published(
+    path: &std::path::Path,
+    published: &std::collections::BTreeMap<String, String>,
+    got: &std::collections::BTreeMap<String, String>,
+) -> Result<()> {
+    let differ = digest_differences(published, got);
+    if differ.is_empty() {
+        println!("matches the published run {} bit for bit ({} stage digests)", path.display(), published.len());
+        return Ok(());
+    }
+    let lines: Vec<String> = differ.iter().map(|(stage, want, got)| format!("  {stage}: published {want}, this run {got}")).collect();
+    Err(crate::Error::Divergence(format!(
+        "differs from the published run {} in {} of {} stage digests:\n{}",
+        path.display(),
+        differ.len(),
+        published.len(),
+        lines.join("\n")
+    )))
 }
 
 /// Whether the run file `file` sits in directory `dir` (both resolved; a `dir` that does not exist

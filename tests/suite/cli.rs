@@ -279,3 +279,47 @@ fn an_override_runs_exactly_as_the_file_edited_the_same_way() {
     assert_eq!(code, 2, "one run is not a comparison: {err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `tenon publish` writes a finished run's golden file; `tenon run --expect` on it matches a
+/// rerun bit for bit (exit 0), names the stage whose digest differs (exit 3, the run directory
+/// still complete), and refuses another resolved scenario before running (exit 2, nothing made).
+#[test]
+fn a_published_run_is_reproduced_checked_and_refused_for_another_scenario() {
+    let tmp = |name: &str| std::env::temp_dir().join(format!("tenon-{name}-{}", std::process::id()));
+    let (golden, tampered, rerun, other) = (tmp("published.json"), tmp("tampered.json"), tmp("expect-rerun"), tmp("expect-other"));
+    let (code, _, err) = tenon(&["publish", tiger_run().to_str().unwrap(), "--out", golden.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    let json: Value = serde_json::from_str(&std::fs::read_to_string(&golden).unwrap()).unwrap();
+    let digests: Value = serde_json::from_str(&std::fs::read_to_string(tiger_run().join("digests.json")).unwrap()).unwrap();
+    assert_eq!(json["source"], "tenon run scenarios/tiger.toml --profile ci");
+    assert_eq!(json["digests"], digests, "the published digests are the run's");
+    assert!(json["summary"]["tree-d3"]["success_pct"].is_number(), "{json}");
+
+    let scenario = root().join("scenarios/tiger.toml");
+    let expect = |file: &PathBuf, out: &PathBuf, extra: &[&str]| {
+        let mut args = vec!["run", scenario.to_str().unwrap(), "--profile", "ci", "--force", "--out", out.to_str().unwrap()];
+        args.extend(extra);
+        args.extend(["--expect", file.to_str().unwrap()]);
+        tenon(&args)
+    };
+    let (code, out, err) = expect(&golden, &rerun, &[]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("matches the published run") && out.contains("bit for bit"), "{out}");
+
+    let mut changed = json.clone();
+    changed["digests"]["tree/tree-d3"] = Value::String("0".repeat(64));
+    std::fs::write(&tampered, serde_json::to_string(&changed).unwrap()).unwrap();
+    let (code, _, err) = expect(&tampered, &rerun, &[]);
+    assert_eq!(code, 3, "{err}");
+    assert!(err.contains("in 1 of") && err.contains(&format!("tree/tree-d3: published {}", "0".repeat(64))), "{err}");
+    assert!(rerun.join("digests.json").is_file(), "the run that differs is kept whole for `tenon diff`");
+
+    let (code, _, err) = expect(&golden, &other, &["--set", "seed=7"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("published from scenario digest") && err.contains("--set"), "{err}");
+    assert!(!other.exists(), "refused before the run directory was made");
+    for path in [&golden, &tampered] {
+        let _ = std::fs::remove_file(path);
+    }
+    let _ = std::fs::remove_dir_all(&rerun);
+}
