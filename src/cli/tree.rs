@@ -28,6 +28,10 @@ pub struct TreeArgs {
     /// tuple such as (5,4,5,1,2,2), GOAL or OUTSIDE; quote the argument for the shell).
     #[arg(long)]
     path: Option<String>,
+    /// Instead of a path: the node with this id (handovers.md names nodes by id); its path is
+    /// printed with it.
+    #[arg(long, conflicts_with_all = ["path", "leaf_picks"])]
+    node: Option<u32>,
     /// Instead of a subtree: the K (`--top`, default 5) most visited nodes where the leaf rule
     /// picks this policy.
     #[arg(long)]
@@ -52,9 +56,10 @@ pub fn tree(args: TreeArgs) -> Result<()> {
     let scenario = log.scenario()?;
     let model = crate::model::describe(&scenario);
     let logged = LoggedTree::read(&*model, &log, &scenario, args.tree.as_deref())?;
-    let selection = match &args.leaf_picks {
-        None => Selection::Subtree { path: args.path.as_deref(), depth: args.depth, top: args.top },
-        Some(policy) => Selection::LeafPicks { policy, top: args.top.unwrap_or(5) },
+    let selection = match (&args.leaf_picks, args.node) {
+        (Some(policy), _) => Selection::LeafPicks { policy, top: args.top.unwrap_or(5) },
+        (None, Some(id)) => Selection::Node { id, depth: args.depth, top: args.top },
+        (None, None) => Selection::Subtree { path: args.path.as_deref(), depth: args.depth, top: args.top },
     };
     let nodes = logged.select(&*model, &selection)?;
     let output = match args.format {

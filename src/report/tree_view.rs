@@ -73,6 +73,8 @@ pub enum Selection<'a> {
     /// The node at `path` (`None`: the root) and `depth` levels below it, the `top` most visited
     /// children of each node.
     Subtree { path: Option<&'a str>, depth: u32, top: Option<usize> },
+    /// Node `id` (as handovers.md names it) and `depth` levels below it, like `Subtree`.
+    Node { id: u32, depth: u32, top: Option<usize> },
     /// The `top` most visited nodes where the leaf rule picks `policy`.
     LeafPicks { policy: &'a str, top: usize },
     /// At most `limit` nodes, most visited first, grown from the root so that every node's parent
@@ -138,6 +140,14 @@ impl LoggedTree {
             Selection::Subtree { path, depth, top } => {
                 let mut nodes = Vec::new();
                 collect(tree, resolve(model, tree, path)?, depth, top, &mut nodes);
+                nodes
+            }
+            Selection::Node { id, depth, top } => {
+                if id >= tree.len() {
+                    return Err(Error::Usage(format!("--node {id}: tree `{}` has nodes 0 to {}", self.name, tree.len() - 1)));
+                }
+                let mut nodes = Vec::new();
+                collect(tree, NodeId(id), depth, top, &mut nodes);
                 nodes
             }
             Selection::LeafPicks { policy, top } => {

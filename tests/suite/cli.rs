@@ -323,3 +323,33 @@ fn a_published_run_is_reproduced_checked_and_refused_for_another_scenario() {
     }
     let _ = std::fs::remove_dir_all(&rerun);
 }
+
+/// handovers.md: `tenon report` rebuilds the run's own file from the logged episodes, and the
+/// most used handover node, opened with `tenon tree --node`, is the node whose leaf rule picks the
+/// policy the file names at the J it predicted (two code paths: deployment and the tree view).
+#[test]
+fn handovers_md_is_rebuilt_from_the_log_and_its_nodes_open_in_tenon_tree() {
+    let dir = tiger_run();
+    let written = std::fs::read_to_string(dir.join("handovers.md")).expect("tiger's deployed trees hand over");
+    let copy = std::env::temp_dir().join(format!("tenon-handovers-{}", std::process::id()));
+    std::fs::create_dir_all(&copy).unwrap();
+    std::fs::copy(dir.join("run.mcap"), copy.join("run.mcap")).unwrap();
+    let (code, _, err) = tenon(&["report", copy.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(std::fs::read_to_string(copy.join("handovers.md")).unwrap(), written, "rebuilt from the log");
+    let section = written.split("## tree-d3\n").nth(1).expect("a section for tree-d3");
+    let line = section.lines().find(|l| l.starts_with("| node ")).expect("a node line");
+    let cells: Vec<&str> = line.split('|').map(str::trim).collect();
+    let (node, to, predicted) = (cells[1].trim_start_matches("node "), cells[4], cells[5].parse::<f64>().unwrap());
+    let (code, out, err) =
+        tenon(&["tree", dir.join("run.mcap").to_str().unwrap(), "--tree", "tree-d3", "--node", node, "--depth", "0", "--format", "json"]);
+    assert_eq!(code, 0, "{err}");
+    let view = &serde_json::from_str::<Value>(&out).unwrap()["nodes"][0];
+    assert_eq!(view["id"].to_string(), node);
+    assert_eq!(view["leaf"]["policy"], to, "{line}");
+    assert!((view["leaf"]["value"].as_f64().unwrap() - predicted).abs() <= 0.05, "{line} vs {view}");
+    let (code, _, err) = tenon(&["tree", dir.join("run.mcap").to_str().unwrap(), "--tree", "tree-d3", "--node", "99999999"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("--node 99999999: tree `tree-d3` has nodes 0 to"), "{err}");
+    let _ = std::fs::remove_dir_all(&copy);
+}
