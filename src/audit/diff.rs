@@ -192,7 +192,12 @@ pub(crate) fn scenario_changes(a: &Scenario, b: &Scenario) -> Vec<KeyChange> {
 }
 
 fn digest_rows(a: &RunLog, b: &RunLog) -> Vec<DigestRow> {
-    let (da, db) = (a.digests(), b.digests());
+    stage_digest_rows(&a.digests(), &b.digests())
+}
+
+/// Every stage either digest map has, in stage-name order, with each side's digest (`None`
+/// where that side lacks the stage): `tenon diff`'s table and `tenon run --expect`'s check.
+pub fn stage_digest_rows(da: &BTreeMap<String, String>, db: &BTreeMap<String, String>) -> Vec<DigestRow> {
     let mut stages: Vec<&String> = da.keys().chain(db.keys()).collect();
     stages.sort();
     stages.dedup();
@@ -373,4 +378,24 @@ fn tree_diffs(t: Trees<'_>, model: &dyn Describe) -> Result<Vec<TreeDiff>> {
         out.push(d);
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn map(pairs: &[(&str, &str)]) -> BTreeMap<String, String> {
+        pairs.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect()
+    }
+
+    #[test]
+    fn digest_rows_name_changed_and_one_sided_stages_in_order() {
+        let published = map(&[("run", "a"), ("scenario", "s"), ("tree/x", "t")]);
+        let got = map(&[("eval/y", "e"), ("run", "b"), ("scenario", "s")]);
+        let d: Vec<DigestRow> = stage_digest_rows(&published, &got).into_iter().filter(|r| !r.same()).collect();
+        let names: Vec<&str> = d.iter().map(|r| r.stage.as_str()).collect();
+        assert_eq!(names, ["eval/y", "run", "tree/x"]);
+        assert_eq!((d[0].a.as_deref(), d[0].b.as_deref()), (None, Some("e")));
+        assert!(stage_digest_rows(&published, &published).iter().all(DigestRow::same));
+    }
 }

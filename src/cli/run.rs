@@ -1,10 +1,11 @@
 //! `tenon run`: the whole experiment, into a run directory.
 
 use super::progress::Bars;
+use crate::audit::stage_digest_rows;
 use crate::error::Result;
 use crate::log::{McapRecorder, RunMetadata, read_run};
 use crate::record::{NullRecorder, Recorder};
-use crate::report::{RunDir, digest_differences, golden_digests, table_rows, table1, timings_md, write_run_dir};
+use crate::report::{RunDir, golden_digests, table_rows, table1, timings_md, write_run_dir};
 use crate::scenario::declared_profiles;
 use clap::Args;
 use std::path::PathBuf;
@@ -180,12 +181,14 @@ fn compare_published(
     published: &std::collections::BTreeMap<String, String>,
     got: &std::collections::BTreeMap<String, String>,
 ) -> Result<()> {
-    let differ = digest_differences(published, got);
+    let differ: Vec<_> = stage_digest_rows(published, got).into_iter().filter(|row| !row.same()).collect();
     if differ.is_empty() {
         println!("matches the published run {} bit for bit ({} stage digests)", path.display(), published.len());
         return Ok(());
     }
-    let lines: Vec<String> = differ.iter().map(|(stage, want, got)| format!("  {stage}: published {want}, this run {got}")).collect();
+    let side = |d: &Option<String>| d.clone().unwrap_or_else(|| "(none)".into());
+    let lines: Vec<String> =
+        differ.iter().map(|row| format!("  {}: published {}, this run {}", row.stage, side(&row.a), side(&row.b))).collect();
     Err(crate::Error::Divergence(format!(
         "differs from the published run {} in {} of {} stage digests:\n{}",
         path.display(),

@@ -59,36 +59,9 @@ pub fn golden_digests(golden: &Value) -> Result<BTreeMap<String, String>, String
     Ok(map)
 }
 
-/// Every stage whose digest differs between `published` and `got`, or that only one of them
-/// has, as (stage, published, got) in stage-name order.
-pub fn digest_differences(published: &BTreeMap<String, String>, got: &BTreeMap<String, String>) -> Vec<(String, String, String)> {
-    let stages: std::collections::BTreeSet<&String> = published.keys().chain(got.keys()).collect();
-    let none = || "(none)".to_string();
-    stages
-        .into_iter()
-        .filter(|s| published.get(*s) != got.get(*s))
-        .map(|s| (s.clone(), published.get(s).cloned().unwrap_or_else(none), got.get(s).cloned().unwrap_or_else(none)))
-        .collect()
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn map(pairs: &[(&str, &str)]) -> BTreeMap<String, String> {
-        pairs.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect()
-    }
-
-    #[test]
-    fn differences_name_changed_and_one_sided_stages_in_order() {
-        let published = map(&[("run", "a"), ("scenario", "s"), ("tree/x", "t")]);
-        let got = map(&[("eval/y", "e"), ("run", "b"), ("scenario", "s")]);
-        let d = digest_differences(&published, &got);
-        let names: Vec<&str> = d.iter().map(|(s, _, _)| s.as_str()).collect();
-        assert_eq!(names, ["eval/y", "run", "tree/x"]);
-        assert_eq!(d[0], ("eval/y".into(), "(none)".into(), "e".into()));
-        assert!(digest_differences(&published, &published).is_empty());
-    }
 
     #[test]
     fn a_golden_file_needs_the_scenario_and_run_digests() {

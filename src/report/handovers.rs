@@ -81,18 +81,6 @@ impl Group {
         *self.policies.entry(h.policy.clone()).or_default() += 1;
     }
 
-    fn merge(&mut self, other: &Group) {
-        self.n += other.n;
-        self.predicted += other.predicted;
-        self.realised += other.realised;
-        self.realised_sq += other.realised_sq;
-        self.goal += other.goal;
-        self.outside += other.outside;
-        for (p, k) in &other.policies {
-            *self.policies.entry(p.clone()).or_default() += k;
-        }
-    }
-
     /// (mean, half-width of the 95 % interval) of the realised rest.
     fn realised(&self) -> (f64, f64) {
         let n = f64::from(self.n);
@@ -153,9 +141,10 @@ pub fn handovers_md(rows: &[(String, u32, Vec<Handed>)], outside_cost: f64) -> O
             md.push_str(&g.line(&label, &step.to_string()));
         }
         if order.len() > NODES_SHOWN {
+            let shown: Vec<(Option<u32>, u32)> = order[..NODES_SHOWN].iter().map(|(key, _)| **key).collect();
             let mut rest = Group::default();
-            for (_, g) in &order[NODES_SHOWN..] {
-                rest.merge(g);
+            for h in handed.iter().filter(|h| !shown.contains(&(h.node, h.step))) {
+                rest.add(h);
             }
             md.push_str(&rest.line(&format!("{} other places", order.len() - NODES_SHOWN), ""));
         }

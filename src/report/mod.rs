@@ -21,7 +21,7 @@ pub use compare::{Column, Comparison, comparison_md};
 pub use figure1::{Panel, figure1_svg};
 pub use figure2::{PALETTE, Series, figure2_svg, parse_colour};
 pub use files::{figure2_series, table_rows, write_atomic, write_atomic_bytes, write_figure, write_run_dir};
-pub use golden::{digest_differences, golden_digests, golden_of, golden_summary};
+pub use golden::{golden_digests, golden_of, golden_summary};
 pub use handovers::{Handed, handed_of_eval, handed_of_records, handovers_md};
 pub use html::{ExplorerTree, Page, report_html};
 pub use png::png_of;
