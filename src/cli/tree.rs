@@ -84,7 +84,11 @@ fn text(name: &str, nodes: &[NodeView]) -> String {
         let post: Vec<String> = n.posterior.iter().map(|c| format!("[{}, {}): {:.4}", c.low, c.high, c.p)).collect();
         let _ = writeln!(s, "{indent}    posterior {}", post.join("  "));
         if let Some(leaf) = &n.leaf {
-            let _ = writeln!(s, "{indent}    leaf picks {} (expected J {:.4})", leaf.policy, leaf.value);
+            let _ = writeln!(
+                s,
+                "{indent}    leaf picks {} (expected J {:.4}; fewest J visits behind it {})",
+                leaf.policy, leaf.value, leaf.fewest_visits
+            );
         }
     }
     s

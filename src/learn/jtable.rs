@@ -12,8 +12,8 @@
 //! cap costs (`truncated_cost` + step cap × step cost). Otherwise the tree steers to states J
 //! never saw, where a policy learned for θ ∈ [−2, −1] mm claims its ~20 steps for every θ
 //! (the first `paper` run, docs/calibration.md). An episode cut at the step cap adds
-//! `truncated_cost` to every cost-to-go in it. The visit count behind every entry is kept and
-//! logged.
+//! `truncated_cost` to every cost-to-go in it. An entry behind fewer than `min_visits` visits
+//! counts as unvisited. The visit count behind every entry is kept and logged.
 
 use super::policy::Policy;
 use crate::grid::{self, ThetaGrid};
@@ -96,7 +96,7 @@ pub struct JTableRow {
     pub high: f64,
     /// J per discrete state.
     pub value: Vec<f64>,
-    /// J-table episodes' visits behind each value (0: a fallback value).
+    /// J-table episodes' visits behind each value (0, or below `min_visits`: a fallback value).
     pub visits: Vec<u32>,
 }
 
@@ -178,14 +178,20 @@ fn estimate_cell<M: Model>(input: &JTableInput<'_, M>, cell: usize, fallback: f6
         .iter()
         .zip(&visits)
         .enumerate()
-        .map(|(state, (s, n))| match (*n, input.q_fallback) {
-            (0, Some(q)) if q.covers[cell] => q.values[state],
-            (0, Some(_)) => spec.truncated_cost + fallback,
-            (0, None) => fallback,
-            (n, _) => s / f64::from(n),
+        .map(|(state, (s, n))| match (trusted(spec, *n), input.q_fallback) {
+            (true, _) => s / f64::from(*n),
+            (false, Some(q)) if q.covers[cell] => q.values[state],
+            (false, Some(_)) => spec.truncated_cost + fallback,
+            (false, None) => fallback,
         })
         .collect();
     (value, visits, transitions)
+}
+
+/// Whether an entry behind `visits` visits keeps its Monte Carlo mean (otherwise it takes the
+/// fallback, as an unvisited one does): at least one visit, and at least `min_visits`.
+fn trusted(spec: &JTableSpec, visits: u32) -> bool {
+    visits > 0 && visits >= spec.min_visits
 }
 
 /// The value of an entry no J episode visited where no Q table stands in (the table's stored

@@ -29,11 +29,14 @@ pub struct CellView {
     pub p: f64,
 }
 
-/// The leaf rule's pick at a node: the policy of M and its expected J.
+/// The leaf rule's pick at a node: the policy of M, its expected J, and the fewest J-episode
+/// visits behind the entries it averages (over the θ cells of posterior ≥ 1 %): a small count
+/// says the value may be a lucky mean (the winner's curse, `jtables.min_visits`).
 #[derive(Clone, Debug, Serialize)]
 pub struct LeafView {
     pub policy: String,
     pub value: f64,
+    pub fewest_visits: u32,
 }
 
 /// One node, described.
@@ -129,8 +132,12 @@ impl LoggedTree {
             return None;
         }
         let refs: Vec<&JTable> = self.jtables.iter().collect();
-        let choice = best_policy(belief, &refs, self.tree.outcome[node.index()].0);
-        Some(LeafView { policy: self.set[choice.policy].clone(), value: choice.value })
+        let s = self.tree.outcome[node.index()].0;
+        let choice = best_policy(belief, &refs, s);
+        let table = refs[choice.policy];
+        let behind = |cell: usize| table.visits[cell * table.states as usize + s as usize];
+        let fewest_visits = (0..belief.len()).filter(|i| belief[*i] >= 0.01).map(behind).min().unwrap_or(0);
+        Some(LeafView { policy: self.set[choice.policy].clone(), value: choice.value, fewest_visits })
     }
 
     /// The selected nodes, described, in display order.

@@ -285,6 +285,12 @@ fn a_random_prefix_longer_than_the_deepest_tree_allowed_is_refused() {
     assert_names(&e, 56, "jtables.random_prefix", "expected at most 100 random actions, found 101");
 }
 
+#[test]
+fn a_visit_threshold_no_entry_could_reach_is_refused() {
+    let e = check_broken("min-visits", "truncated_cost = 0.0\n", "truncated_cost = 0.0\nmin_visits = 4000000000\n");
+    assert_names(&e, 56, "jtables.min_visits", "expected at most episodes_per_cell × step_cap =");
+}
+
 /// `tenon check tiger.toml --profile ci ARGS…`, which must be refused with exit 2 and nothing on
 /// stdout; returns stderr.
 fn refused_override(args: &[&str]) -> String {
