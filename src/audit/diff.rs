@@ -186,7 +186,8 @@ pub fn differing_keys(runs: &[&BTreeMap<String, String>]) -> Vec<String> {
     keys.into_iter().filter(|k| runs.iter().any(|r| r.get(*k) != runs[0].get(*k))).cloned().collect()
 }
 
-pub(crate) fn scenario_changes(a: &Scenario, b: &Scenario) -> Vec<KeyChange> {
+/// The keys (dotted, as `tenon diff` prints them) in which two resolved scenarios differ, in key order.
+pub fn scenario_changes(a: &Scenario, b: &Scenario) -> Vec<KeyChange> {
     let (ta, tb) = (settings(a), settings(b));
     differing_keys(&[&ta, &tb]).into_iter().map(|key| KeyChange { a: ta.get(&key).cloned(), b: tb.get(&key).cloned(), key }).collect()
 }

@@ -9,7 +9,7 @@ mod replay;
 mod reuse;
 mod spot;
 
-pub use diff::{DigestRow, RunDiff, diff_runs, differing_keys, settings, stage_digest_rows};
+pub use diff::{DigestRow, KeyChange, RunDiff, diff_runs, differing_keys, scenario_changes, settings, stage_digest_rows};
 pub use first_difference::first_difference;
 pub use replay::{Divergence, ReplayReport, replay, replay_stage};
 pub use reuse::{logged_jtables, logged_policies, upstream};

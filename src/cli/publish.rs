@@ -1,6 +1,6 @@
 //! `tenon publish RUN`: a finished run's rounded Table 1 and exact stage digests as a golden
 //! JSON file (`golden/<scenario>.<profile>.json`), the file `tenon run --expect` checks a rerun
-//! against. Read from the log; nothing is recomputed.
+//! against, with the resolved scenario it ran. Read from the log; nothing is recomputed.
 
 use crate::error::{Error, Result};
 use crate::log::read_run;
@@ -34,7 +34,10 @@ pub fn publish(args: PublishArgs) -> Result<()> {
     let profile = log.metadata.get("profile").cloned().unwrap_or_else(|| "base".into());
     let tallies = scenario.evaluation.policies.iter().map(|row| log.tally(row)).collect::<Result<Vec<_>>>()?;
     let rows: Vec<(&str, &crate::eval::Tally)> = scenario.evaluation.policies.iter().map(String::as_str).zip(&tallies).collect();
-    let json = serde_json::to_string_pretty(&golden_of(&scenario, &profile, &rows, &digests)).expect("golden JSON serialises") + "\n";
+    let mut golden = golden_of(&scenario, &profile, &rows, &digests);
+    // The resolved scenario itself, so that `--expect` can name the keys a rerun changed.
+    golden["scenario_toml"] = serde_json::Value::String(scenario.to_toml());
+    let json = serde_json::to_string_pretty(&golden).expect("golden JSON serialises") + "\n";
     match &args.out {
         Some(path) => {
             write_atomic(path, &json)?;

@@ -166,13 +166,30 @@ fn published_digests(path: &std::path::Path, scenario: &crate::Scenario) -> Resu
     let digests = golden_digests(&json).map_err(|what| bad(what.to_string()))?;
     if digests["scenario"] != scenario.digest() {
         return Err(bad(format!(
-            "this run's resolved scenario; it was published from scenario digest {} ({}), this run's is {}: another scenario file, profile, seed or --set",
+            "this run's resolved scenario; it was published from scenario digest {} ({}), this run's is {}: {}",
             digests["scenario"],
             json.get("source").and_then(|s| s.as_str()).unwrap_or("source not given"),
-            scenario.digest()
+            scenario.digest(),
+            published_changes(path, &json, scenario)?
         )));
     }
     Ok(digests)
+}
+
+/// The keys in which `scenario` differs from the one a golden file was published from, as a
+/// sentence; a golden file without the scenario (from before `tenon publish` kept it) gets the
+/// list of things that could differ.
+fn published_changes(path: &std::path::Path, json: &serde_json::Value, scenario: &crate::Scenario) -> Result<String> {
+    let Some(text) = json.get("scenario_toml").and_then(|t| t.as_str()) else {
+        return Ok("another scenario file, profile, seed or --set".into());
+    };
+    let published = crate::load_scenario_str(text, &format!("{}: scenario_toml", path.display()), None)?;
+    let show = |v: &Option<String>| v.clone().unwrap_or_else(|| "(not set)".into());
+    let changes: Vec<String> = crate::audit::scenario_changes(&published, scenario)
+        .iter()
+        .map(|c| format!("{} = {} published, {} here", c.key, show(&c.a), show(&c.b)))
+        .collect();
+    Ok(format!("{} key(s) differ: {}", changes.len(), changes.join("; ")))
 }
 
 /// Ok if every stage digest equals the published one; else a divergence naming them.

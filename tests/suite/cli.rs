@@ -284,7 +284,8 @@ fn an_override_runs_exactly_as_the_file_edited_the_same_way() {
 
 /// `tenon publish` writes a finished run's golden file; `tenon run --expect` on it matches a
 /// rerun bit for bit (exit 0), names the stage whose digest differs (exit 3, the run directory
-/// still complete), and refuses another resolved scenario before running (exit 2, nothing made).
+/// still complete), and refuses another resolved scenario before running, naming the keys that
+/// differ (exit 2, nothing made).
 #[test]
 fn a_published_run_is_reproduced_checked_and_refused_for_another_scenario() {
     let tmp = |name: &str| std::env::temp_dir().join(format!("tenon-{name}-{}", std::process::id()));
@@ -318,8 +319,18 @@ fn a_published_run_is_reproduced_checked_and_refused_for_another_scenario() {
 
     let (code, _, err) = expect(&golden, &other, &["--set", "seed=7"]);
     assert_eq!(code, 2, "{err}");
-    assert!(err.contains("published from scenario digest") && err.contains("--set"), "{err}");
+    assert!(
+        err.contains("published from scenario digest") && err.contains("1 key(s) differ: seed = ") && err.contains(", 7 here"),
+        "{err}"
+    );
     assert!(!other.exists(), "refused before the run directory was made");
+    // A golden file without the scenario (published before it was kept) still refuses, unnamed.
+    let mut legacy = json.clone();
+    legacy.as_object_mut().unwrap().remove("scenario_toml").expect("publish keeps the resolved scenario");
+    std::fs::write(&tampered, serde_json::to_string(&legacy).unwrap()).unwrap();
+    let (code, _, err) = expect(&tampered, &other, &["--set", "seed=7"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("another scenario file, profile, seed or --set"), "{err}");
     for path in [&golden, &tampered] {
         let _ = std::fs::remove_file(path);
     }
