@@ -12,8 +12,8 @@
 //! cap costs (`truncated_cost` + step cap × step cost). Otherwise the tree steers to states J
 //! never saw, where a policy learned for θ ∈ [−2, −1] mm claims its ~20 steps for every θ
 //! (the first `paper` run, docs/calibration.md). An episode cut at the step cap adds
-//! `truncated_cost` to every cost-to-go in it. An entry behind fewer than `min_visits` visits
-//! counts as unvisited. The visit count behind every entry is kept and logged.
+//! `truncated_cost` to every cost-to-go in it. `fallback_visits` pseudo-visits at the fallback
+//! value lean an entry of few visits toward it. The visit count behind every entry is kept and logged.
 
 use super::policy::Policy;
 use crate::grid::{self, ThetaGrid};
@@ -96,7 +96,7 @@ pub struct JTableRow {
     pub high: f64,
     /// J per discrete state.
     pub value: Vec<f64>,
-    /// J-table episodes' visits behind each value (0, or below `min_visits`: a fallback value).
+    /// J-table episodes' visits behind each value (0: a fallback value).
     pub visits: Vec<u32>,
 }
 
@@ -178,20 +178,27 @@ fn estimate_cell<M: Model>(input: &JTableInput<'_, M>, cell: usize, fallback: f6
         .iter()
         .zip(&visits)
         .enumerate()
-        .map(|(state, (s, n))| match (trusted(spec, *n), input.q_fallback) {
-            (true, _) => s / f64::from(*n),
-            (false, Some(q)) if q.covers[cell] => q.values[state],
-            (false, Some(_)) => spec.truncated_cost + fallback,
-            (false, None) => fallback,
+        .map(|(state, (s, n))| {
+            let unvisited = match input.q_fallback {
+                Some(q) if q.covers[cell] => q.values[state],
+                Some(_) => spec.truncated_cost + fallback,
+                None => fallback,
+            };
+            with_fallback_visits(*s, *n, unvisited, spec.fallback_visits)
         })
         .collect();
     (value, visits, transitions)
 }
 
-/// Whether an entry behind `visits` visits keeps its Monte Carlo mean (otherwise it takes the
-/// fallback, as an unvisited one does): at least one visit, and at least `min_visits`.
-fn trusted(spec: &JTableSpec, visits: u32) -> bool {
-    visits > 0 && visits >= spec.min_visits
+/// An entry's value from the sum of its `visits` costs-to-go and `a` pseudo-visits at its
+/// fallback: the plain mean when a = 0 (bit for bit: no term is added), the fallback when no
+/// episode visited it.
+fn with_fallback_visits(sum: f64, visits: u32, unvisited: f64, a: f64) -> f64 {
+    match visits {
+        0 => unvisited,
+        n if a == 0.0 => sum / f64::from(n),
+        n => (sum + a * unvisited) / (f64::from(n) + a),
+    }
 }
 
 /// The value of an entry no J episode visited where no Q table stands in (the table's stored

@@ -31,7 +31,7 @@ pub struct CellView {
 
 /// The leaf rule's pick at a node: the policy of M, its expected J, and the fewest J-episode
 /// visits behind the entries it averages (over the θ cells of posterior ≥ 1 %): a small count
-/// says the value may be a lucky mean (the winner's curse, `jtables.min_visits`).
+/// says the value may be a lucky mean (the winner's curse, `jtables.fallback_visits`).
 #[derive(Clone, Debug, Serialize)]
 pub struct LeafView {
     pub policy: String,

@@ -215,17 +215,23 @@ pub struct JTableSpec {
     /// prefix; it is left out of the canonical form, so scenarios without the key hash as before.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub random_prefix: u32,
-    /// An entry behind fewer visits than this counts as unvisited and takes the fallback. The
-    /// leaf rule takes a minimum over policies and nodes, and the minimum of many means of a few
-    /// visits each is biased low (the winner's curse: a tree hands over where one lucky episode
-    /// made J cheap; issue 10, step 3). 0, the default, trusts every visited entry (as 1 does);
-    /// it is left out of the canonical form, so scenarios without the key hash as before.
-    #[serde(default, skip_serializing_if = "is_zero")]
-    pub min_visits: u32,
+    /// Pseudo-visits at the fallback value in every entry: J = (Σ cost-to-go + a·fallback) /
+    /// (visits + a), so an entry of few visits leans toward the fallback and an unvisited one is
+    /// the fallback exactly. The leaf rule takes a minimum over policies and nodes, and the
+    /// minimum of many means of a few visits each is biased low (the winner's curse: a tree hands
+    /// over where a few lucky episodes made J cheap; issue 10, step 3). 0, the default, is the
+    /// plain mean; it is left out of the canonical form, so scenarios without the key hash as
+    /// before.
+    #[serde(default, skip_serializing_if = "is_zero_f64")]
+    pub fallback_visits: f64,
 }
 
 fn is_zero(n: &u32) -> bool {
     *n == 0
+}
+
+fn is_zero_f64(x: &f64) -> bool {
+    *x == 0.0
 }
 
 /// The J value of a (policy, cell, state) that no J-table episode visited.

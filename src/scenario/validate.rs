@@ -226,14 +226,9 @@ pub fn validate(s: &Scenario) -> Check {
             s.jtables.random_prefix.to_string(),
         ));
     }
-    // Every-visit counts: one episode visits a state at most once per counted step.
-    let most_visits = u64::from(s.jtables.episodes_per_cell) * u64::from(s.jtables.step_cap);
-    if u64::from(s.jtables.min_visits) > most_visits {
-        return Err(Invalid::at(
-            "jtables.min_visits",
-            format!("at most episodes_per_cell × step_cap = {most_visits} (no entry could be trusted above it)"),
-            s.jtables.min_visits.to_string(),
-        ));
+    let a = s.jtables.fallback_visits;
+    if !(a.is_finite() && a >= 0.0) {
+        return Err(Invalid::at("jtables.fallback_visits", "a finite number ≥ 0 of pseudo-visits", a.to_string()));
     }
     let sets: BTreeSet<&str> = s.policy_sets.keys().map(String::as_str).collect();
     for (name, t) in &s.trees {

@@ -334,31 +334,34 @@ fn a_random_prefix_visits_more_states_and_keeps_every_visited_value_exact() {
     assert_eq!(fast, 3);
 }
 
-/// `min_visits`: an entry behind fewer visits takes the table's fallback, every other entry keeps
-/// the value the table has without the threshold (same episodes, same streams), and visits are
-/// logged as counted.
+/// `fallback_visits`: with a pseudo-visits at the fallback, every visited entry is
+/// (n·mean + a·fallback)/(n + a) of the plain table's mean (same episodes, same streams), an
+/// unvisited one stays the fallback, and the counts are logged as counted.
 #[test]
-fn entries_below_the_visit_threshold_take_the_fallback_and_the_rest_keep_their_values() {
+fn fallback_visits_lean_entries_of_few_visits_toward_the_fallback() {
     let mut plain = scenario("chain", Some("ci"));
     plain.jtables.initial = tenon::scenario::Initial::Start;
     plain.jtables.random_prefix = 3;
     plain.jtables.episodes_per_cell = 2000;
-    let mut strict = plain.clone();
-    strict.jtables.min_visits = 50;
-    let (a, b) = (run(&plain), run(&strict));
-    let (mut demoted, mut kept) = (0, 0);
+    let mut leaning = plain.clone();
+    leaning.jtables.fallback_visits = 0.5;
+    let (a, b) = (run(&plain), run(&leaning));
+    let (mut few, mut visited) = (0, 0);
     for (id, tb) in &b.jtables {
         let ta = &a.jtables[id];
-        assert_eq!(ta.visits, tb.visits, "{}: the threshold changes no count", tb.policy);
+        assert_eq!(ta.visits, tb.visits, "{}: pseudo-visits change no count", tb.policy);
         for (k, n) in tb.visits.iter().enumerate() {
-            if *n >= 50 {
-                kept += 1;
-                assert_eq!(tb.value[k].to_bits(), ta.value[k].to_bits(), "{} entry {k}", tb.policy);
-            } else {
-                demoted += usize::from(*n > 0);
-                assert_eq!(tb.value[k], tb.fallback, "{} entry {k} behind {n} visits", tb.policy);
+            if *n == 0 {
+                assert_eq!(tb.value[k].to_bits(), tb.fallback.to_bits(), "{} entry {k}", tb.policy);
+                continue;
             }
+            visited += 1;
+            few += usize::from(*n < 10);
+            let n = f64::from(*n);
+            let want = (n * ta.value[k] + 0.5 * tb.fallback) / (n + 0.5);
+            assert!((tb.value[k] - want).abs() <= 1e-9 * want.abs(), "{} entry {k}: {} vs {want}", tb.policy, tb.value[k]);
+            assert!(tb.value[k] >= ta.value[k] - 1e-9, "{} entry {k} leans toward the (larger) fallback", tb.policy);
         }
     }
-    assert!(demoted > 0 && kept > 0, "the threshold splits the chain's entries: {demoted} demoted, {kept} kept");
+    assert!(few > 0 && visited > few, "entries of few and of many visits: {few} of {visited}");
 }

@@ -286,9 +286,9 @@ fn a_random_prefix_longer_than_the_deepest_tree_allowed_is_refused() {
 }
 
 #[test]
-fn a_visit_threshold_no_entry_could_reach_is_refused() {
-    let e = check_broken("min-visits", "truncated_cost = 0.0\n", "truncated_cost = 0.0\nmin_visits = 4000000000\n");
-    assert_names(&e, 56, "jtables.min_visits", "expected at most episodes_per_cell × step_cap =");
+fn negative_fallback_visits_are_refused() {
+    let e = check_broken("fallback-visits", "truncated_cost = 0.0\n", "truncated_cost = 0.0\nfallback_visits = -1.0\n");
+    assert_names(&e, 56, "jtables.fallback_visits", "expected a finite number ≥ 0 of pseudo-visits, found -1");
 }
 
 /// `tenon check tiger.toml --profile ci ARGS…`, which must be refused with exit 2 and nothing on
