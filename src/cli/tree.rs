@@ -86,8 +86,8 @@ fn text(name: &str, nodes: &[NodeView]) -> String {
         if let Some(leaf) = &n.leaf {
             let _ = writeln!(
                 s,
-                "{indent}    leaf picks {} (expected J {:.4}; fewest J visits behind it {})",
-                leaf.policy, leaf.value, leaf.fewest_visits
+                "{indent}    leaf picks {} (expected J {:.4}, behind {:.1} posterior-weighted J visits)",
+                leaf.policy, leaf.value, leaf.visits
             );
         }
     }

@@ -8,6 +8,6 @@ mod search;
 mod tree;
 
 pub use deploy::{Deployed, Handoff, Replanner};
-pub use posterior::{LeafChoice, best_policy, posterior};
+pub use posterior::{LeafChoice, best_policy, posterior, weighted_visits};
 pub use search::{SearchInput, search};
 pub use tree::{Action, EdgeRecord, NO_ACTION, NodeId, NodeRecord, Obs, ROOT, Tree};

@@ -83,6 +83,11 @@ pub fn best_policy(belief: &[f64], jtables: &[&JTable], s: u32) -> LeafChoice {
     best
 }
 
+/// Σ_i belief_i · n_i(s): the J visits behind a policy's value at s, as the belief weighs them.
+pub fn weighted_visits(belief: &[f64], j: &JTable, s: u32) -> f64 {
+    belief.iter().enumerate().map(|(i, b)| b * f64::from(j.visits[i * j.states as usize + s as usize])).sum()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -224,5 +229,13 @@ mod tests {
         assert_eq!(best_policy(&belief, &[&b, &c, &a], 0), LeafChoice { value: 0.0, policy: 1 });
         // Under [1/4, 3/4] at s1: a = 1 + 6 = 7, b = 1.5 + 1.5 = 3, c = 0.5 + 7.5 = 8.
         assert_eq!(best_policy(&[0.25, 0.75], &[&a, &b, &c], 1), LeafChoice { value: 3.0, policy: 1 });
+    }
+
+    #[test]
+    fn weighted_visits_are_the_visits_behind_a_value_as_the_belief_weighs_them() {
+        let mut b = jtable("b", [1.0, 6.0, 1.0, 2.0]);
+        b.visits = vec![40, 2, 40, 10];
+        assert_eq!(weighted_visits(&[0.25, 0.75], &b, 1), 8.0);
+        assert_eq!(weighted_visits(&[1.0, 0.0], &b, 0), 40.0);
     }
 }

@@ -8,7 +8,7 @@ use crate::grid::ThetaGrid;
 use crate::learn::JTable;
 use crate::log::RunLog;
 use crate::model::{Describe, outcome_label};
-use crate::plan::{Action, NodeId, ROOT, Tree, best_policy, posterior};
+use crate::plan::{Action, NodeId, ROOT, Tree, best_policy, posterior, weighted_visits};
 use crate::scenario::{Leaf, Names, Scenario};
 use serde::Serialize;
 
@@ -29,14 +29,14 @@ pub struct CellView {
     pub p: f64,
 }
 
-/// The leaf rule's pick at a node: the policy of M, its expected J, and the fewest J-episode
-/// visits behind the entries it averages (over the θ cells of posterior ≥ 1 %): a small count
-/// says the value may be a lucky mean (the winner's curse, `jtables.fallback_visits`).
+/// The leaf rule's pick at a node: the policy of M, its expected J, and the J-episode visits
+/// behind that value as the posterior weighs them (Σ_i b_i·n_i): a small count says the value may
+/// be a lucky mean (the winner's curse, docs/calibration.md issue 10 step 3).
 #[derive(Clone, Debug, Serialize)]
 pub struct LeafView {
     pub policy: String,
     pub value: f64,
-    pub fewest_visits: u32,
+    pub visits: f64,
 }
 
 /// One node, described.
@@ -134,10 +134,8 @@ impl LoggedTree {
         let refs: Vec<&JTable> = self.jtables.iter().collect();
         let s = self.tree.outcome[node.index()].0;
         let choice = best_policy(belief, &refs, s);
-        let table = refs[choice.policy];
-        let behind = |cell: usize| table.visits[cell * table.states as usize + s as usize];
-        let fewest_visits = (0..belief.len()).filter(|i| belief[*i] >= 0.01).map(behind).min().unwrap_or(0);
-        Some(LeafView { policy: self.set[choice.policy].clone(), value: choice.value, fewest_visits })
+        let visits = weighted_visits(belief, refs[choice.policy], s);
+        Some(LeafView { policy: self.set[choice.policy].clone(), value: choice.value, visits })
     }
 
     /// The selected nodes, described, in display order.

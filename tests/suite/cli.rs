@@ -87,7 +87,7 @@ fn tree_json_shows_visits_q_and_a_posterior_that_sums_to_one() {
     assert!((p_left - 0.85).abs() < 0.02, "Bayes: 0.85, got {p_left}");
     assert_eq!(node["leaf"]["policy"], "open-right");
     // Both tiger cells have mass there, and J's episodes pass through this state in each.
-    assert!(node["leaf"]["fewest_visits"].as_u64().unwrap() > 0, "{node}");
+    assert!(node["leaf"]["visits"].as_f64().unwrap() > 0.0, "{node}");
 }
 
 #[test]
