@@ -4,7 +4,7 @@ use super::robust_q::QTable;
 use crate::grid::StateGrid;
 use crate::model::{Describe, Driver, Model};
 use crate::rng::Stream;
-use crate::scenario::{BinRule, FixedPolicySpec, StateGridSpec};
+use crate::scenario::{BinRule, FixedPolicySpec, GreedyOver, StateGridSpec};
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
@@ -37,9 +37,13 @@ impl Policy {
     }
 }
 
-/// argmin_u Q(s, u) for every state; ties go to the lowest action index.
-pub fn greedy_actions(q: &QTable) -> Vec<u32> {
-    (0..q.states).map(|s| q.best_action(s)).collect()
+/// argmin_u Q(s, u) for every state, over all actions or over the tried ones; ties go to the
+/// lowest action index.
+pub fn greedy_actions(q: &QTable, over: GreedyOver) -> Vec<u32> {
+    match over {
+        GreedyOver::All => (0..q.states).map(|s| q.best_action(s)).collect(),
+        GreedyOver::Tried => (0..q.states).map(|s| q.best_tried_action(s)).collect(),
+    }
 }
 
 /// A hand-written policy, listed per state or compiled from its rules over the state grid; the

@@ -9,7 +9,7 @@ use crate::lanes::Ordered;
 use crate::model::{Driver, Model, Step, simulate};
 use crate::record::{RecordExt, Recorder, Stage, Topic};
 use crate::rng::Stream;
-use crate::scenario::{LearnMethod, LearnerSpec, Linear};
+use crate::scenario::{GreedyOver, LearnMethod, LearnerSpec, Linear};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -47,6 +47,20 @@ impl QTable {
             }
         }
         best as u32
+    }
+
+    /// argmin over the actions with at least one update in `s` (ties to the lowest index); the
+    /// plain argmin where none has one.
+    pub fn best_tried_action(&self, s: u32) -> u32 {
+        let tried = |u: usize| self.updates[self.at(s, 0) + u] > 0;
+        let row = &self.q[self.at(s, 0)..self.at(s, 0) + self.actions as usize];
+        let mut best: Option<usize> = None;
+        for (u, v) in row.iter().enumerate() {
+            if tried(u) && best.is_none_or(|b| *v < row[b]) {
+                best = Some(u);
+            }
+        }
+        best.map_or_else(|| self.best_action(s), |u| u as u32)
     }
 
     pub fn min_value(&self, s: u32) -> f64 {
@@ -265,7 +279,7 @@ fn explore<M: Model>(
             update.episode_end(&mut q, episode, episode + 1 == spec.episodes);
         }
     }
-    let policy = Policy { name: name.to_string(), source, actions: greedy_actions(&q) };
+    let policy = Policy { name: name.to_string(), source, actions: greedy_actions(&q, spec.greedy_over) };
     LearnOutput { q, policy, transitions }
 }
 
@@ -288,6 +302,24 @@ mod tests {
         }
     }
 
+    /// An untried action's Q = 0 wins the plain argmin; the tried argmin keeps to the actions with
+    /// updates (ties to the lowest index), and falls back to the plain argmin where none has one.
+    #[test]
+    fn the_tried_argmin_skips_actions_the_learner_never_tried() {
+        let mut q = QTable::new(3, 3);
+        // s0: tried u1 (5) and u2 (3), u0 untried at 0. s1: all tried, u0 = u2 = 2. s2: none tried.
+        for (s, u, v) in [(0, 1, 5.0), (0, 2, 3.0), (1, 0, 2.0), (1, 1, 4.0), (1, 2, 2.0)] {
+            let i = q.at(s, u);
+            q.q[i] = v;
+            q.updates[i] = 1;
+        }
+        assert_eq!((q.best_action(0), q.best_tried_action(0)), (0, 2));
+        assert_eq!((q.best_action(1), q.best_tried_action(1)), (0, 0));
+        assert_eq!((q.best_action(2), q.best_tried_action(2)), (0, 0));
+        assert_eq!(greedy_actions(&q, GreedyOver::Tried), vec![2, 0, 0]);
+        assert_eq!(greedy_actions(&q, GreedyOver::All), vec![0, 0, 0]);
+    }
+
     /// Frozen blocks run in parallel (1 and 3 threads) and give the episode-by-episode Q
     /// table, policy, transition count and every record, bit for bit (a block size that does
     /// not divide the episode count included). Costs are not integers, so the order of the float
@@ -303,6 +335,7 @@ mod tests {
             epsilon: Linear { start: 0.3, end: 0.05 },
             alpha: Linear { start: 0.1, end: 0.1 },
             method: LearnMethod::Ce { resolve_every: 64, max_sweeps: 50, tolerance: 1e-9 },
+            greedy_over: GreedyOver::All,
         };
         let run = |make: &(dyn Fn() -> Box<dyn Update> + Sync), threads: usize| {
             let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();

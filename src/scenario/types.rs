@@ -136,6 +136,29 @@ pub struct LearnerSpec {
     /// Learning rate, linear in the episode index (plain Q-learning only).
     pub alpha: Linear,
     pub method: LearnMethod,
+    /// Which actions the learned policy's argmin runs over in each state. `all`, the default
+    /// and the paper's greedy policy, lets an untried action's Q = 0 read as free, so in a state
+    /// the learner saw only a few times the policy takes an action it never tried (issue 10,
+    /// finding 6: π^n's up/down 2-cycles). `tried` keeps to the actions tried there (all of them
+    /// where none was). The default is left out of the canonical form, so scenarios without the
+    /// key hash as before.
+    #[serde(default, skip_serializing_if = "GreedyOver::is_all")]
+    pub greedy_over: GreedyOver,
+}
+
+/// The actions a learned policy's argmin runs over.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GreedyOver {
+    #[default]
+    All,
+    Tried,
+}
+
+impl GreedyOver {
+    fn is_all(&self) -> bool {
+        *self == GreedyOver::All
+    }
 }
 
 /// How a learner turns θ-sampled experience into Q.
