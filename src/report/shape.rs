@@ -19,12 +19,13 @@ const PAPER_BEST: (f64, f64) = (99.8, 14.1);
 /// θ range (m) where the paper locates the gain of M2 and the left policy's speed.
 const LEFT_RANGE: (f64, f64) = (-0.002, -0.001);
 
-/// (success %, mean steps of successes) over the tally's bins inside [low, high].
-fn within(t: &Tally, (low, high): (f64, f64)) -> (f64, f64) {
+/// (success %, mean steps of successes) over the tally's bins inside [low, high]; the steps are
+/// `None` without a success there.
+fn within(t: &Tally, (low, high): (f64, f64)) -> (f64, Option<f64>) {
     let bins = t.bins.iter().filter(|b| b.low >= low - 1e-12 && b.high <= high + 1e-12);
     let (n, k, steps) =
         bins.fold((0u32, 0u32, 0.0), |(n, k, s), b| (n + b.episodes, k + b.success, s + b.mean_steps_success * f64::from(b.success)));
-    (if n == 0 { 0.0 } else { 100.0 * f64::from(k) / f64::from(n) }, if k == 0 { 0.0 } else { steps / f64::from(k) })
+    (if n == 0 { 0.0 } else { 100.0 * f64::from(k) / f64::from(n) }, (k > 0).then(|| steps / f64::from(k)))
 }
 
 fn verdict(holds: bool) -> &'static str {
@@ -66,11 +67,15 @@ pub fn shape_targets(rows: &[TableRow]) -> Option<String> {
         "4. π^p_4(M2) ≥ π^p_4(M1), gain near θ = −2 mm: {} ({p4m2:.2} vs {p4m1:.2} %; on [−2, −1] mm {near_m2:.2} vs {near_m1:.2} %)",
         verdict(p4m2 >= p4m1 && near_m2 > near_m1)
     );
+    // Fewer steps needs successes on both sides: a policy that never succeeds there is not faster.
+    let steps = |s: Option<f64>| s.map_or_else(|| "no success".to_string(), |s| format!("{s:.1} steps"));
     let _ = writeln!(
         md,
-        "5. π^r_b[−2,−1] worse overall, fewer steps on [−2, −1] mm: {} ({:.2} vs {pr:.2} %; {left_steps:.1} vs {robust_steps:.1} steps)",
-        verdict(success(left) < pr && left_steps < robust_steps),
-        success(left)
+        "5. π^r_b[−2,−1] worse overall, fewer steps on [−2, −1] mm: {} ({:.2} vs {pr:.2} %; {} vs {})",
+        verdict(success(left) < pr && matches!((left_steps, robust_steps), (Some(l), Some(r)) if l < r)),
+        success(left),
+        steps(left_steps),
+        steps(robust_steps)
     );
     let deep = find(DEEP_M2);
     let best = std::iter::once((TREE_M2, m2)).chain(deep.map(|t| (DEEP_M2, t))).max_by(|a, b| success(a.1).total_cmp(&success(b.1)))?;
@@ -129,7 +134,7 @@ mod tests {
         let lines: Vec<&str> = md.lines().filter(|l| l.starts_with(char::is_numeric)).collect();
         assert_eq!(lines.len(), 6, "{md}");
         assert!(lines[..5].iter().all(|l| l.contains("**holds**")), "{md}");
-        assert!(lines[4].contains("(48.00 vs 90.00 %; 16.0 vs 25.0 steps)"), "{md}");
+        assert!(lines[4].contains("(48.00 vs 90.00 %; 16.0 steps vs 25.0 steps)"), "{md}");
         assert!(lines[5].contains("**fails**") && lines[5].contains("p4-M2 97.00 %, 14.00 steps"), "{md}");
 
         // π^p_4(M2) above π^p_4(M1) overall but not on [−2, −1]: target 4 fails.
@@ -138,6 +143,15 @@ mod tests {
         let md = shape_targets(&worse_left).unwrap();
         assert!(
             md.contains("4. π^p_4(M2) ≥ π^p_4(M1), gain near θ = −2 mm: **fails** (94.00 vs 95.00 %; on [−2, −1] mm 88.00 vs 90.00 %)"),
+            "{md}"
+        );
+
+        // A left policy that never succeeds on [−2, −1] mm is not faster there.
+        let mut never_left = rows.clone();
+        never_left[6] = row("robust-left", tally(0, 0, 0.0, 0.0));
+        let md = shape_targets(&never_left).unwrap();
+        assert!(
+            md.contains("5. π^r_b[−2,−1] worse overall, fewer steps on [−2, −1] mm: **fails** (0.00 vs 90.00 %; no success vs 25.0 steps)"),
             "{md}"
         );
 
