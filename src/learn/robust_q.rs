@@ -9,7 +9,7 @@ use crate::lanes::Ordered;
 use crate::model::{Driver, Model, Step, simulate};
 use crate::record::{RecordExt, Recorder, Stage, Topic};
 use crate::rng::Stream;
-use crate::scenario::{GreedyOver, LearnMethod, LearnerSpec, Linear};
+use crate::scenario::{LearnMethod, LearnerSpec, Linear};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -288,7 +288,7 @@ mod tests {
     use super::*;
     use crate::model::Tiger;
     use crate::record::{Buffer, Level};
-    use crate::scenario::{Costs, Initial, Prior};
+    use crate::scenario::{Costs, GreedyOver, Initial, Prior};
 
     /// Certainty equivalence without frozen blocks: the episode-by-episode loop.
     struct OneByOne(CertaintyEquivalence);
