@@ -41,6 +41,11 @@ impl JTable {
         self.value[cell * self.states as usize + s as usize]
     }
 
+    /// The J-episode visits behind `get(cell, s)`.
+    pub fn visits_at(&self, cell: usize, s: u32) -> u32 {
+        self.visits[cell * self.states as usize + s as usize]
+    }
+
     /// One record per θ cell (`edges` are the θ grid's), as logged.
     pub fn rows(&self, edges: &[f64]) -> Vec<JTableRow> {
         let states = self.states as usize;

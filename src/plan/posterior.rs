@@ -85,7 +85,7 @@ pub fn best_policy(belief: &[f64], jtables: &[&JTable], s: u32) -> LeafChoice {
 
 /// Σ_i belief_i · n_i(s): the J visits behind a policy's value at s, as the belief weighs them.
 pub fn weighted_visits(belief: &[f64], j: &JTable, s: u32) -> f64 {
-    belief.iter().enumerate().map(|(i, b)| b * f64::from(j.visits[i * j.states as usize + s as usize])).sum()
+    belief.iter().enumerate().map(|(i, b)| b * f64::from(j.visits_at(i, s))).sum()
 }
 
 #[cfg(test)]
