@@ -17,6 +17,16 @@ fn tiger_run() -> PathBuf {
     .clone()
 }
 
+/// A directory of its own holding only the shared tiger run's `run.mcap`: `tenon report` writes
+/// beside its input, so a test that reports on the shared directory races every test reading it
+/// (one run's `report.html` was overwritten with another's `--tree-nodes` bound mid-test).
+fn private_run_copy(name: &str) -> PathBuf {
+    let copy = std::env::temp_dir().join(format!("tenon-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&copy).unwrap();
+    std::fs::copy(tiger_run().join("run.mcap"), copy.join("run.mcap")).unwrap();
+    copy
+}
+
 #[test]
 fn check_prints_a_resolved_scenario_that_reparses_to_the_same_digest() {
     let path = root().join("scenarios/chain.toml");
@@ -106,12 +116,13 @@ fn tree_dot_is_a_graph_and_bad_paths_are_usage_errors() {
 
 #[test]
 fn report_reproduces_table1_from_the_log() {
-    let dir = tiger_run();
-    let written = std::fs::read_to_string(dir.join("table1.md")).unwrap();
+    let written = std::fs::read_to_string(tiger_run().join("table1.md")).unwrap();
+    let dir = private_run_copy("report-md");
     let (code, out, _) = tenon(&["report", dir.join("run.mcap").to_str().unwrap()]);
     assert_eq!(code, 0);
     assert_eq!(out, written, "the report from the log equals the run's own table");
     assert!(out.contains("| tree-d3 | 5000 |"));
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// `report.html` holds Table 1 and every tree, each cut to `--tree-nodes` nodes grown from the
@@ -119,7 +130,7 @@ fn report_reproduces_table1_from_the_log() {
 /// from the network. The browser half of this is `tools/check_report.py`, run by `.ci/run`.
 #[test]
 fn report_html_embeds_table1_and_every_tree_cut_to_the_bound() {
-    let dir = tiger_run();
+    let dir = private_run_copy("report-html");
     let (code, _, err) = tenon(&["report", dir.to_str().unwrap(), "--tree-nodes", "5"]);
     assert_eq!(code, 0, "{err}");
     let html = std::fs::read_to_string(dir.join("report.html")).unwrap();
@@ -141,6 +152,7 @@ fn report_html_embeds_table1_and_every_tree_cut_to_the_bound() {
     }
     let external = html.matches("http").count() - html.matches("xmlns=\"http://www.w3.org/2000/svg\"").count();
     assert_eq!(external, 0, "nothing from the network");
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
@@ -344,9 +356,7 @@ fn a_published_run_is_reproduced_checked_and_refused_for_another_scenario() {
 fn handovers_md_is_rebuilt_from_the_log_and_its_nodes_open_in_tenon_tree() {
     let dir = tiger_run();
     let written = std::fs::read_to_string(dir.join("handovers.md")).expect("tiger's deployed trees hand over");
-    let copy = std::env::temp_dir().join(format!("tenon-handovers-{}", std::process::id()));
-    std::fs::create_dir_all(&copy).unwrap();
-    std::fs::copy(dir.join("run.mcap"), copy.join("run.mcap")).unwrap();
+    let copy = private_run_copy("handovers");
     let (code, _, err) = tenon(&["report", copy.to_str().unwrap()]);
     assert_eq!(code, 0, "{err}");
     assert_eq!(std::fs::read_to_string(copy.join("handovers.md")).unwrap(), written, "rebuilt from the log");
