@@ -22,9 +22,10 @@ use std::os::unix::fs::FileExt;
 /// Bytes of waiting records (their JSON and topic paths) kept in memory over all lanes.
 pub const MEMORY_LIMIT: usize = 64 << 20;
 
-/// What a lane saw, kept until the lane is at the head of the order.
+/// What a lane saw, kept until the lane is at the head of the order (and, in a unit file, what
+/// a work unit logged: `pipeline::units`).
 #[derive(Debug)]
-enum Event {
+pub(crate) enum Event {
     Push(Message),
     Boundary,
 }
@@ -40,7 +41,7 @@ impl Event {
 
     /// `0` for a boundary; `1`, the topic path's length (u32 LE) and bytes, the JSON's length
     /// (u32 LE) and bytes for a message.
-    fn encode(&self, out: &mut Vec<u8>) {
+    pub(crate) fn encode(&self, out: &mut Vec<u8>) {
         match self {
             Event::Boundary => out.push(0),
             Event::Push(m) => {
@@ -52,6 +53,37 @@ impl Event {
                 }
             }
         }
+    }
+
+    /// The next event written by [`Event::encode`] from `input`; `Ok(None)` at its end, an
+    /// `InvalidData` error for bytes that are not an event.
+    pub(crate) fn read_from(input: &mut impl std::io::Read) -> std::io::Result<Option<Event>> {
+        let bad = |what: &str| std::io::Error::new(std::io::ErrorKind::InvalidData, what.to_string());
+        let mut tag = [0u8; 1];
+        if input.read(&mut tag)? == 0 {
+            return Ok(None);
+        }
+        let part = |input: &mut dyn std::io::Read| -> std::io::Result<Vec<u8>> {
+            let mut len = [0u8; 4];
+            input.read_exact(&mut len)?;
+            let mut bytes = vec![0; u32::from_le_bytes(len) as usize];
+            input.read_exact(&mut bytes)?;
+            Ok(bytes)
+        };
+        match tag[0] {
+            0 => Ok(Some(Event::Boundary)),
+            1 => {
+                let path = part(input)?;
+                let topic = std::str::from_utf8(&path).ok().and_then(Topic::parse).ok_or_else(|| bad("not a topic path"))?;
+                Ok(Some(Event::Push(Message { topic, json: part(input)? })))
+            }
+            _ => Err(bad("not an event tag")),
+        }
+    }
+
+    /// Hands the event to `rec`.
+    pub(crate) fn replay(self, rec: &mut (dyn Recorder + Send + '_)) {
+        replay_event(rec, self);
     }
 
     /// The events of one segment written by [`Event::encode`]; `None` if it does not read back.

@@ -54,7 +54,9 @@ pub fn run_scenario(
     rec: &mut (dyn record::Recorder + Send),
     progress: &dyn pipeline::Progress,
 ) -> pipeline::RunOutput {
-    model::with_model(scenario, pipeline::RunJob { scenario, upstream: None, rec, progress })
+    let units = pipeline::UnitPlan::none();
+    model::with_model(scenario, pipeline::RunJob { scenario, upstream: None, units: &units, rec, progress })
+        .expect("without unit files no stage can fail")
 }
 
 /// Runs a scenario's trees and evaluation on policies and J tables an earlier run produced
@@ -65,5 +67,19 @@ pub fn run_scenario_reusing(
     rec: &mut (dyn record::Recorder + Send),
     progress: &dyn pipeline::Progress,
 ) -> pipeline::RunOutput {
-    model::with_model(scenario, pipeline::RunJob { scenario, upstream: Some(upstream), rec, progress })
+    let units = pipeline::UnitPlan::none();
+    model::with_model(scenario, pipeline::RunJob { scenario, upstream: Some(upstream), units: &units, rec, progress })
+        .expect("without unit files no stage can fail")
+}
+
+/// Runs a scenario (on an earlier run's upstream, if given) with its stages' work units kept in,
+/// taken from, or — for one shard — written to unit files, as `units` says.
+pub fn run_scenario_units(
+    scenario: &Scenario,
+    upstream: Option<pipeline::Upstream>,
+    units: &pipeline::UnitPlan,
+    rec: &mut (dyn record::Recorder + Send),
+    progress: &dyn pipeline::Progress,
+) -> Result<pipeline::RunOutput> {
+    model::with_model(scenario, pipeline::RunJob { scenario, upstream, units, rec, progress })
 }

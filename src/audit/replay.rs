@@ -208,8 +208,15 @@ impl crate::model::WithModel for StageJob<'_, '_> {
             ));
         }
         let theta_grid = crate::grid::ThetaGrid::of(&self.scenario.theta);
-        let cx = crate::pipeline::StageContext { model, scenario: self.scenario, theta_grid: &theta_grid, progress: self.progress };
-        crate::pipeline::run_stage(&cx, self.stage, &mut out, self.rec);
+        let units = crate::pipeline::UnitPlan::none();
+        let cx = crate::pipeline::StageContext {
+            model,
+            scenario: self.scenario,
+            theta_grid: &theta_grid,
+            progress: self.progress,
+            units: &units,
+        };
+        crate::pipeline::run_stage(&cx, self.stage, &mut out, self.rec)?;
         Ok(())
     }
 }

@@ -11,6 +11,7 @@ mod render;
 mod replay;
 mod report;
 mod run;
+mod shard;
 mod tree;
 
 use clap::{Parser, Subcommand};

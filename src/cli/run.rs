@@ -4,6 +4,7 @@ use super::progress::Bars;
 use crate::audit::stage_digest_rows;
 use crate::error::Result;
 use crate::log::{McapRecorder, RunMetadata, read_run};
+use crate::pipeline::UnitPlan;
 use crate::record::{NullRecorder, Recorder};
 use crate::report::{RunDir, golden_digests, table_rows, table1, timings_md, write_run_dir};
 use crate::scenario::declared_profiles;
@@ -50,17 +51,71 @@ pub struct RunArgs {
     /// that holds a finished or killed run is refused.
     #[arg(long)]
     force: bool,
+    /// Continue the killed run in DIR: the work units it finished (DIR/units/) are kept, the
+    /// others run, and the run directory is written as an uninterrupted run would have written it
+    /// (the scenario, profile and log level are the killed run's).
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["scenario", "profile", "overrides", "out", "reuse", "force", "stage", "merge", "log"])]
+    resume: Option<PathBuf>,
+    /// With --shard: run only this stage's share of work units (learn, jtable, tree or eval) into
+    /// --out's units/, reading every earlier stage from its units. Nothing else is written.
+    #[arg(long, requires_all = ["shard", "out"], conflicts_with_all = ["reuse", "expect", "force"])]
+    stage: Option<String>,
+    /// With --stage: this process's share, K/N (K counted from 0): the units whose index is K
+    /// modulo N.
+    #[arg(long, requires = "stage", value_parser = crate::pipeline::Shard::parse)]
+    shard: Option<crate::pipeline::Shard>,
+    /// Merge the shards of every stage up to STAGE in --out (every unit must be on file and of
+    /// this run). `--merge eval` writes the run directory, byte for byte what one `tenon run` in
+    /// one process writes.
+    #[arg(long, value_name = "STAGE", requires = "out", conflicts_with_all = ["reuse", "force", "stage"])]
+    merge: Option<String>,
     /// Test hook: after every log flush, append the number of messages on disk to this file.
     #[arg(long, hide = true)]
     flush_trace: Option<PathBuf>,
 }
 
 pub fn run(args: RunArgs) -> Result<()> {
-    let text = super::scenario_text(args.scenario.as_deref())?;
-    let profile = args.profile.clone().or_else(|| declared_profiles(&text).contains(&"quick".to_string()).then(|| "quick".to_string()));
-    let scenario = super::load(args.scenario.as_deref(), profile.as_deref(), &args.overrides)?;
-    let profile_name = profile.unwrap_or_else(|| "base".into());
-    let level = args.log.0;
+    let (scenario, profile_name, level) = match &args.resume {
+        Some(dir) => {
+            let config = super::shard::read_config(dir)?;
+            let label = format!("{}: scenario_toml", super::shard::units_dir(dir).join("run.json").display());
+            let scenario = crate::load_scenario_str(&config.scenario_toml, &label, None)?;
+            let level = match config.level.as_deref() {
+                None => None,
+                Some(name) => Some(
+                    crate::record::Level::from_name(name)
+                        .ok_or_else(|| crate::Error::Usage(format!("{label}: unknown log level `{name}`")))?,
+                ),
+            };
+            (scenario, config.profile, level)
+        }
+        None => {
+            let text = super::scenario_text(args.scenario.as_deref())?;
+            let profile =
+                args.profile.clone().or_else(|| declared_profiles(&text).contains(&"quick".to_string()).then(|| "quick".to_string()));
+            let scenario = super::load(args.scenario.as_deref(), profile.as_deref(), &args.overrides)?;
+            (scenario, profile.unwrap_or_else(|| "base".into()), args.log.0)
+        }
+    };
+    let dir = match (&args.resume, &args.out) {
+        (Some(dir), _) | (None, Some(dir)) => dir.clone(),
+        (None, None) => PathBuf::from(format!("runs/{}-{}-{}", scenario.name, profile_name, scenario.seed)),
+    };
+    let merge = match args.merge.as_deref() {
+        Some(name) => Some(super::shard::unit_stage("--merge", name)?),
+        None => None,
+    };
+    if let (Some(stage), Some(shard)) = (&args.stage, args.shard) {
+        let stage = super::shard::unit_stage("--stage", stage)?;
+        let (pool, _) = super::thread_pool(args.threads)?;
+        return pool.install(|| super::shard::run_shard(&scenario, &profile_name, level, &dir, stage, shard));
+    }
+    if let Some(stage) = merge
+        && stage != crate::record::Stage::Eval
+    {
+        let (pool, _) = super::thread_pool(args.threads)?;
+        return pool.install(|| super::shard::merge_until(&scenario, &profile_name, level, &dir, stage));
+    }
     let reused = match &args.reuse {
         Some(path) => {
             let file = super::run_mcap(path);
@@ -76,7 +131,6 @@ pub fn run(args: RunArgs) -> Result<()> {
         Some(path) => Some((path, published_digests(path, &scenario)?)),
         None => None,
     };
-    let dir = args.out.unwrap_or_else(|| PathBuf::from(format!("runs/{}-{}-{}", scenario.name, profile_name, scenario.seed)));
     // Everything that can refuse the run is checked before the claim, which may clear `dir`.
     let (pool, threads) = super::thread_pool(args.threads)?;
     if let Some(source) = &args.reuse
@@ -88,8 +142,13 @@ pub fn run(args: RunArgs) -> Result<()> {
             dir.display()
         )));
     }
-    // Held until the run directory is complete: no second writer, no mix of two runs' files.
-    let _claim = RunDir::claim(&dir, args.force)?;
+    // Held until the run directory is complete: no second writer, no mix of two runs' files. A
+    // resumed or merged run keeps the units it continues from.
+    let continuing = args.resume.is_some() || merge.is_some();
+    let claim = if continuing { RunDir::claim_to_continue(&dir)? } else { RunDir::claim(&dir, args.force)? };
+    super::shard::write_config(&dir, &scenario, &profile_name, level)?;
+    let units = UnitPlan::files(&super::shard::units_dir(&dir), &scenario.digest(), level);
+    let units = if merge.is_some() { units.merge_only() } else { units };
     let mcap_path = dir.join("run.mcap");
     let mut mcap = match level {
         Some(level) => {
@@ -116,11 +175,8 @@ pub fn run(args: RunArgs) -> Result<()> {
             Some(m) => m,
             None => &mut NullRecorder,
         };
-        match reused {
-            Some((upstream, _)) => crate::run_scenario_reusing(&scenario, upstream, rec, &bars),
-            None => crate::run_scenario(&scenario, rec, &bars),
-        }
-    });
+        crate::run_scenario_units(&scenario, reused.map(|(upstream, _)| upstream), &units, rec, &bars)
+    })?;
     if let Some(m) = mcap {
         m.finish()?;
     }
@@ -139,6 +195,11 @@ pub fn run(args: RunArgs) -> Result<()> {
     let peak = out.timings.last().map_or(0, |t| t.peak_memory_bytes);
     write_run_dir(&dir, &scenario, &out, threads, peak)?;
     super::render::run_figure1(&scenario, &out, &dir)?;
+    claim.finish_units()?;
+    let (read, computed) = units.counts();
+    if continuing {
+        println!("{read} work unit(s) read back from {}, {computed} computed", super::shard::units_dir(&dir).display());
+    }
     println!("{} ({} profile, seed {}) -> {}", scenario.name, profile_name, scenario.seed, dir.display());
     if let Some(source) = &args.reuse {
         match args.from.as_deref() {

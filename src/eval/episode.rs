@@ -31,7 +31,7 @@ pub struct EpisodeResult {
 }
 
 /// Where a deployed tree handed over in one episode, and what it expected from there on.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Switch {
     pub policy: String,
     pub step: u32,
@@ -152,24 +152,45 @@ pub fn evaluate<M: Model, C: Controller, F: Fn() -> C + Sync>(
     job: &EvalJob<'_>,
     rec: &mut (dyn Recorder + Send),
 ) -> EvalOutput {
-    let (eval, EvalJob { spec, bins, tick, .. }) = (job, *job);
+    let episodes = evaluate_range(model, row, controller, job, 0..job.spec.episodes, rec);
+    EvalOutput::of(row, episodes, job.bins)
+}
+
+/// Episodes `range` of one row (its start a multiple of 64, as a work unit's is), in parallel
+/// jobs of 64 episodes, results and records merged in index order: the same records, in the
+/// same order, as the whole row's evaluation writes for these episodes.
+pub fn evaluate_range<M: Model, C: Controller, F: Fn() -> C + Sync>(
+    model: &M,
+    row: &str,
+    controller: F,
+    job: &EvalJob<'_>,
+    range: std::ops::Range<u32>,
+    rec: &mut (dyn Recorder + Send),
+) -> Vec<EpisodeResult> {
+    let (eval, tick) = (job, job.tick);
     let topics = RowTopics { episode: Topic::episode(Stage::Eval, row), transition: Topic::transition(Stage::Eval, row) };
-    let jobs = spec.episodes.div_ceil(CHUNK);
+    let jobs = (range.end - range.start).div_ceil(CHUNK);
     let ordered = Ordered::new(rec, jobs as usize);
     let chunks: Vec<Vec<EpisodeResult>> = (0..jobs)
         .into_par_iter()
         .map(|job| {
             let mut ctl = controller();
             let mut lane = ordered.lane(job as usize);
-            let end = ((job + 1) * CHUNK).min(spec.episodes);
-            let results = (job * CHUNK..end).map(|k| run_episode(model, &mut ctl, &topics, eval, k, &mut lane)).collect();
-            tick(u64::from(end - job * CHUNK));
+            let (start, end) = (range.start + job * CHUNK, (range.start + (job + 1) * CHUNK).min(range.end));
+            let results = (start..end).map(|k| run_episode(model, &mut ctl, &topics, eval, k, &mut lane)).collect();
+            tick(u64::from(end - start));
             results
         })
         .collect();
     drop(ordered);
-    let episodes: Vec<EpisodeResult> = chunks.into_iter().flatten().collect();
-    let tally = Tally::new(&episodes, bins);
-    let transitions = episodes.iter().map(|e| u64::from(e.steps)).sum();
-    EvalOutput { row: row.to_string(), episodes, tally, transitions }
+    chunks.into_iter().flatten().collect()
+}
+
+impl EvalOutput {
+    /// Row `row` from every one of its episodes, in index order.
+    pub fn of(row: &str, episodes: Vec<EpisodeResult>, bins: &[f64]) -> EvalOutput {
+        let tally = Tally::new(&episodes, bins);
+        let transitions = episodes.iter().map(|e| u64::from(e.steps)).sum();
+        EvalOutput { row: row.to_string(), episodes, tally, transitions }
+    }
 }

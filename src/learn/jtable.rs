@@ -153,7 +153,7 @@ impl<M: Model> Driver<M> for Visits<'_> {
 
 /// One cell's row of J: (values, visits, transitions). Pure in its inputs; the stream of
 /// episode k is (seed, "jtable", policy, cell·2³² + k).
-fn estimate_cell<M: Model>(input: &JTableInput<'_, M>, cell: usize, fallback: f64) -> (Vec<f64>, Vec<u32>, u64) {
+fn estimate_cell_row<M: Model>(input: &JTableInput<'_, M>, cell: usize, fallback: f64) -> CellRow {
     let JTableInput { model, policy, prior, theta_grid, spec, seed, .. } = *input;
     let states = model.num_states() as usize;
     let mut sum = vec![0.0f64; states];
@@ -216,25 +216,32 @@ pub fn unvisited_value(spec: &JTableSpec, step_cost: f64) -> f64 {
     }
 }
 
+/// One θ cell's row of a J table: what [`estimate_cell`] returns, and a work unit's result.
+pub type CellRow = (Vec<f64>, Vec<u32>, u64);
+
 /// J for the input's policy on every cell, cells in parallel, merged in cell order.
 pub fn estimate_jtable<M: Model>(input: &JTableInput<'_, M>) -> JTable {
     use rayon::prelude::*;
-    let fallback = unvisited_value(input.spec, input.step_cost);
-    let rows: Vec<_> = (0..input.theta_grid.cells())
-        .into_par_iter()
-        .map(|cell| {
-            let row = estimate_cell(input, cell, fallback);
-            (input.tick)(1);
-            row
-        })
-        .collect();
+    let rows: Vec<CellRow> = (0..input.theta_grid.cells()).into_par_iter().map(|cell| estimate_cell(input, cell)).collect();
+    assemble_jtable(input, rows)
+}
+
+/// One cell of the input's J table (pure in its inputs), with a tick of the progress bar.
+pub fn estimate_cell<M: Model>(input: &JTableInput<'_, M>, cell: usize) -> CellRow {
+    let row = estimate_cell_row(input, cell, unvisited_value(input.spec, input.step_cost));
+    (input.tick)(1);
+    row
+}
+
+/// The J table of the input's policy from its cells' rows, in cell order.
+pub fn assemble_jtable<M: Model>(input: &JTableInput<'_, M>, rows: Vec<CellRow>) -> JTable {
     let mut table = JTable {
         policy: input.policy.name.clone(),
         cells: input.theta_grid.cells() as u32,
         states: input.model.num_states(),
         value: Vec::new(),
         visits: Vec::new(),
-        fallback,
+        fallback: unvisited_value(input.spec, input.step_cost),
         transitions: 0,
     };
     for (value, visits, transitions) in rows {

@@ -7,7 +7,7 @@ mod policy;
 mod robust_q;
 
 pub use certainty_equivalence::CertaintyEquivalence;
-pub use jtable::{JTable, JTableInput, JTableRow, QFallback, estimate_jtable, unvisited_value};
+pub use jtable::{CellRow, JTable, JTableInput, JTableRow, QFallback, assemble_jtable, estimate_cell, estimate_jtable, unvisited_value};
 pub use policy::{Controller, Handover, Policy, PolicySource, fixed_policy, greedy_actions, mirror_policy};
 pub use robust_q::{LearnOutput, QTable, TemporalDifference, Tick, Update, learn};
 

@@ -7,19 +7,22 @@
 
 mod stages;
 mod timing;
+pub mod units;
 
 pub use timing::{StageTiming, peak_memory_bytes, process_cpu_seconds};
 
 use crate::codec;
+use crate::error::Result;
 use crate::eval::EvalOutput;
 use crate::grid::ThetaGrid;
 use crate::learn::{Controller, JTable, LearnOutput, Policy};
 use crate::model::{Model, WithModel};
 use crate::plan::{Deployed, Handoff, Replanner, Tree};
-use crate::record::{DigestRecord, Message, RecordExt, Recorder, Stage, Topic};
+use crate::record::{DigestRecord, Message, NullRecorder, RecordExt, Recorder, Stage, Topic};
 use crate::scenario::{Leaf, Names, PolicyId, ResolvedTree, Row, Scenario, TreeId};
-pub use stages::StageContext;
+pub use stages::{EVAL_UNIT_EPISODES, StageContext};
 use std::collections::BTreeMap;
+pub use units::{Discard, Shard, UnitPlan};
 
 /// Everything a run produced, keyed by the scenario's resolved ids.
 #[derive(Debug)]
@@ -35,6 +38,9 @@ pub struct RunOutput {
     /// Stage name → blake3 of its canonical output; `run` digests all of them.
     pub digests: BTreeMap<String, String>,
     pub timings: Vec<StageTiming>,
+    /// Wall seconds of every work unit, by stage, in index order (computed by this process or
+    /// read from the unit's file): what the critical path on many machines is estimated from.
+    pub unit_times: BTreeMap<Stage, Vec<f64>>,
 }
 
 /// Progress reports for long stages (the CLI shows bars; tests pass a no-op).
@@ -61,6 +67,7 @@ impl RunOutput {
             evals: Vec::new(),
             digests: BTreeMap::new(),
             timings: Vec::new(),
+            unit_times: BTreeMap::new(),
         }
     }
 
@@ -116,6 +123,20 @@ pub fn run_with<M: Model>(
     rec: &mut (dyn Recorder + Send),
     progress: &dyn Progress,
 ) -> RunOutput {
+    run_units(model, scenario, upstream, &UnitPlan::none(), rec, progress).expect("without unit files no stage can fail")
+}
+
+/// As [`run_with`], each stage's work units run or read back as `units` says: kept in unit files
+/// (a run that can be resumed), taken from them (a resumed run, a merge), or only one shard's
+/// (the output then holds the stages before the shard's). Fails only on unit files.
+pub fn run_units<M: Model>(
+    model: &M,
+    scenario: &Scenario,
+    upstream: Option<Upstream>,
+    units: &UnitPlan,
+    rec: &mut (dyn Recorder + Send),
+    progress: &dyn Progress,
+) -> Result<RunOutput> {
     let mut out = RunOutput::empty(scenario);
     let digest = out.scenario_digest.clone();
     note_digest(rec, &mut out, "scenario", digest);
@@ -138,18 +159,27 @@ pub fn run_with<M: Model>(
         }
     };
     let theta_grid = ThetaGrid::of(&scenario.theta);
+    let cx = StageContext { model, scenario, theta_grid: &theta_grid, progress, units };
     for stage in stages {
-        run_stage(&StageContext { model, scenario, theta_grid: &theta_grid, progress }, *stage, &mut out, rec);
+        // A shard reads the stages before its own back from their units; their records are
+        // written by the merge, not here.
+        let before_shard = units.shard_stage().is_some_and(|s| *stage < s);
+        let stage_rec: &mut (dyn Recorder + Send) = if before_shard { &mut NullRecorder } else { &mut *rec };
+        let finished = run_stage(&cx, *stage, &mut out, stage_rec)?;
+        out.unit_times = units.times().into_iter().map(|(s, t)| (s, t.into_iter().map(|(_, wall)| wall).collect())).collect();
+        if !finished || units.ends_with(*stage) {
+            return Ok(out);
+        }
     }
     let run_digest = codec::digest(&out.digests);
     note_digest(rec, &mut out, "run", run_digest);
     rec.boundary();
-    out
+    Ok(out)
 }
 
 /// Runs one stage, reading what earlier stages left in `out` and adding its own results and
-/// its timing.
-pub fn run_stage<M: Model>(cx: &StageContext<'_, M>, stage: Stage, out: &mut RunOutput, rec: &mut (dyn Recorder + Send)) {
+/// its timing; false when this process is a shard of the stage and so stops after it.
+pub fn run_stage<M: Model>(cx: &StageContext<'_, M>, stage: Stage, out: &mut RunOutput, rec: &mut (dyn Recorder + Send)) -> Result<bool> {
     let body = match stage {
         Stage::Learn => stages::learn_stage,
         Stage::Policy => stages::policy_stage,
@@ -158,8 +188,9 @@ pub fn run_stage<M: Model>(cx: &StageContext<'_, M>, stage: Stage, out: &mut Run
         Stage::Eval => stages::eval_stage,
     };
     let clock = timing::Clock::start(cx.model);
-    let transitions = body(cx, out, rec);
+    let Some(transitions) = body(cx, out, rec)? else { return Ok(false) };
     out.timings.push(clock.stop(cx.model, stage.name(), transitions));
+    Ok(true)
 }
 
 /// Records a stage's digest in the output and on `/digest`, the moment it is known, so a
@@ -195,17 +226,18 @@ pub fn controller_for<'a>(out: &'a RunOutput, theta_grid: &'a ThetaGrid, row: &s
 }
 
 /// Runs a whole scenario with whichever model it names, or only its trees and evaluation on top
-/// of an earlier run's upstream.
+/// of an earlier run's upstream, its work units as `units` says.
 pub struct RunJob<'a> {
     pub scenario: &'a Scenario,
     pub upstream: Option<Upstream>,
+    pub units: &'a UnitPlan,
     pub rec: &'a mut (dyn Recorder + Send),
     pub progress: &'a dyn Progress,
 }
 
 impl WithModel for RunJob<'_> {
-    type Output = RunOutput;
-    fn call<M: Model>(self, model: &M) -> RunOutput {
-        run_with(model, self.scenario, self.upstream, self.rec, self.progress)
+    type Output = Result<RunOutput>;
+    fn call<M: Model>(self, model: &M) -> Result<RunOutput> {
+        run_units(model, self.scenario, self.upstream, self.units, self.rec, self.progress)
     }
 }

@@ -1,18 +1,19 @@
 //! The five stages, each with one signature: read what earlier stages left in [`RunOutput`], add
-//! its own results and digests, log its records, and return the transitions it simulated.
-//! Parallel work is split by index and its records merged in index order ([`Ordered`]).
+//! its own results and digests, log its records, and return the transitions it simulated (`None`
+//! when this process is a shard of the stage). Parallel work is split into work units by index,
+//! run or read back by the [`UnitPlan`], and its records merged in index order.
 
+use super::units::UnitPlan;
 use super::{Progress, RunOutput, controller_for, note_digest};
 use crate::codec;
-use crate::eval::{EvalJob, evaluate};
+use crate::error::Result;
+use crate::eval::{EpisodeResult, EvalJob, EvalOutput, Switch, evaluate_range};
 use crate::grid::ThetaGrid;
-use crate::lanes::Ordered;
-use crate::learn::{JTableInput, LearnOutput, QFallback, estimate_jtable, fixed_policy, learn, mirror_policy};
+use crate::learn::{CellRow, JTableInput, QFallback, assemble_jtable, estimate_cell, fixed_policy, learn, mirror_policy};
 use crate::model::Model;
 use crate::plan::{SearchInput, Tree, search};
-use crate::record::{RecordExt, Recorder, Topic};
-use crate::scenario::{Fallback, Leaf, Prior, Scenario, TreeId};
-use rayon::prelude::*;
+use crate::record::{RecordExt, Recorder, Stage, Topic};
+use crate::scenario::{Fallback, Leaf, Prior, Scenario};
 
 /// What every stage is handed.
 pub struct StageContext<'a, M: Model> {
@@ -21,39 +22,39 @@ pub struct StageContext<'a, M: Model> {
     /// The scenario's θ grid with b0's mass.
     pub theta_grid: &'a ThetaGrid,
     pub progress: &'a dyn Progress,
+    /// Where the stages' work units come from and go.
+    pub units: &'a UnitPlan,
 }
 
-/// Learners in parallel, each sequential in its episodes.
-pub fn learn_stage<M: Model>(cx: &StageContext<'_, M>, out: &mut RunOutput, rec: &mut (dyn Recorder + Send)) -> u64 {
-    let StageContext { model, scenario, progress, .. } = *cx;
+/// Episodes in one evaluation work unit: 64 jobs of 64, so a `paper` row of 50,000 is 13 units
+/// and a shard has something to share while each unit still keeps both cores busy.
+pub const EVAL_UNIT_EPISODES: u32 = 64 * 64;
+
+/// Learners in parallel (one work unit each), each sequential in its episodes.
+pub fn learn_stage<M: Model>(cx: &StageContext<'_, M>, out: &mut RunOutput, rec: &mut (dyn Recorder + Send)) -> Result<Option<u64>> {
+    let StageContext { model, scenario, progress, units, .. } = *cx;
     let tick = |n: u64| progress.advance(n);
     progress.stage("learn", scenario.learners.values().map(|l| u64::from(l.episodes)).sum());
     let learners: Vec<_> = scenario.learners.iter().collect();
-    let learned: Vec<(String, LearnOutput)> = {
-        let ordered = Ordered::new(rec, learners.len());
-        learners
-            .par_iter()
-            .enumerate()
-            .map(|(i, (name, spec))| {
-                let output = learn(model, name, spec, scenario.seed, &mut ordered.lane(i), &tick);
-                ((*name).clone(), output)
-            })
-            .collect()
-    };
+    let learned = units.run(Stage::Learn, 0..learners.len(), learners.len(), rec, |i, lane| {
+        let (name, spec) = learners[i];
+        learn(model, name, spec, scenario.seed, lane, &tick)
+    })?;
     progress.finish_stage();
+    let Some(learned) = learned else { return Ok(None) };
     let mut transitions = 0;
-    for (name, output) in learned {
+    for ((name, _), output) in learners.iter().zip(learned) {
         transitions += output.transitions;
         note_digest(rec, out, &format!("learn/{name}"), codec::digest(&(&output.q, &output.policy)));
-        let id = out.names.policy(&name);
+        let id = out.names.policy(name);
         out.policies.insert(id, output.policy.clone());
         out.learned.insert(id, output);
     }
-    transitions
+    Ok(Some(transitions))
 }
 
 /// Fixed policies, then mirrors (of learned or fixed policies); every policy logged.
-pub fn policy_stage<M: Model>(cx: &StageContext<'_, M>, out: &mut RunOutput, rec: &mut (dyn Recorder + Send)) -> u64 {
+pub fn policy_stage<M: Model>(cx: &StageContext<'_, M>, out: &mut RunOutput, rec: &mut (dyn Recorder + Send)) -> Result<Option<u64>> {
     let StageContext { model, scenario, .. } = *cx;
     for (name, spec) in &scenario.fixed_policies {
         out.policies.insert(out.names.policy(name), fixed_policy(model, name, spec, scenario.state_grid.as_ref()));
@@ -71,33 +72,49 @@ pub fn policy_stage<M: Model>(cx: &StageContext<'_, M>, out: &mut RunOutput, rec
         note_digest(rec, out, &stage, digest);
     }
     rec.boundary();
-    0
+    Ok(Some(0))
 }
 
-/// J tables for every policy in a policy set, cells in parallel.
-pub fn jtable_stage<M: Model>(cx: &StageContext<'_, M>, out: &mut RunOutput, rec: &mut (dyn Recorder + Send)) -> u64 {
-    let StageContext { model, scenario, theta_grid, progress } = *cx;
+/// J tables for every policy in a policy set: one work unit per (policy, θ cell), all in
+/// parallel; each table's rows and digest logged in policy order.
+pub fn jtable_stage<M: Model>(cx: &StageContext<'_, M>, out: &mut RunOutput, rec: &mut (dyn Recorder + Send)) -> Result<Option<u64>> {
+    let StageContext { model, scenario, theta_grid, progress, units } = *cx;
     let tick = |n: u64| progress.advance(n);
     let needed = out.names.in_policy_sets();
-    progress.stage("jtable", (needed.len() * theta_grid.cells()) as u64);
-    let mut transitions = 0;
-    for id in needed {
-        let name = out.names.policy_name(id).to_string();
-        let q_fallback = match scenario.jtables.fallback {
+    let cells = theta_grid.cells();
+    progress.stage("jtable", (needed.len() * cells) as u64);
+    let fallbacks: Vec<_> = needed
+        .iter()
+        .map(|id| match scenario.jtables.fallback {
             Fallback::Cap | Fallback::Improper => None,
-            Fallback::Q => fallback_from_q(model, scenario, out, &name),
-        };
-        let table = estimate_jtable(&JTableInput {
+            Fallback::Q => fallback_from_q(model, scenario, out, out.names.policy_name(*id)),
+        })
+        .collect();
+    let inputs: Vec<JTableInput<'_, M>> = needed
+        .iter()
+        .zip(&fallbacks)
+        .map(|(id, q_fallback)| JTableInput {
             model,
             q_fallback: q_fallback.as_ref().map(|(values, covers)| QFallback { values, covers }),
             tick: &tick,
-            policy: &out.policies[&id],
+            policy: &out.policies[id],
             prior: &scenario.theta.prior,
             theta_grid,
             spec: &scenario.jtables,
             step_cost: scenario.costs.step,
             seed: scenario.seed,
-        });
+        })
+        .collect();
+    let total = needed.len() * cells;
+    let rows: Option<Vec<CellRow>> =
+        units.run(Stage::Jtable, 0..total, total, rec, |i, _lane| estimate_cell(&inputs[i / cells], i % cells))?;
+    progress.finish_stage();
+    let Some(rows) = rows else { return Ok(None) };
+    let tables: Vec<_> = inputs.iter().zip(rows.chunks(cells.max(1))).map(|(input, rows)| assemble_jtable(input, rows.to_vec())).collect();
+    drop(inputs);
+    let mut transitions = 0;
+    for (id, table) in needed.into_iter().zip(tables) {
+        let name = out.names.policy_name(id).to_string();
         transitions += table.transitions;
         let topic = Topic::jtable(&name);
         for row in table.rows(&theta_grid.edges) {
@@ -107,81 +124,103 @@ pub fn jtable_stage<M: Model>(cx: &StageContext<'_, M>, out: &mut RunOutput, rec
         rec.boundary();
         out.jtables.insert(id, table);
     }
-    progress.finish_stage();
     rec.boundary();
-    transitions
+    Ok(Some(transitions))
 }
 
-/// Trees in parallel, each sequential in its simulations.
-pub fn tree_stage<M: Model>(cx: &StageContext<'_, M>, out: &mut RunOutput, rec: &mut (dyn Recorder + Send)) -> u64 {
-    let StageContext { model, scenario, theta_grid, progress } = *cx;
+/// Trees in parallel (one work unit each), each sequential in its simulations.
+pub fn tree_stage<M: Model>(cx: &StageContext<'_, M>, out: &mut RunOutput, rec: &mut (dyn Recorder + Send)) -> Result<Option<u64>> {
+    let StageContext { model, scenario, theta_grid, progress, units } = *cx;
     let tick = |n: u64| progress.advance(n);
     progress.stage("tree", scenario.trees.values().map(|t| u64::from(t.simulations)).sum());
     let trees: Vec<_> = out.names.trees().collect();
-    let ordered = Ordered::new(rec, trees.len());
-    let grown: Vec<(TreeId, Tree, u64)> = trees
-        .par_iter()
-        .enumerate()
-        .map(|(i, (id, tree))| {
-            let mut lane = ordered.lane(i);
-            let name = &tree.name;
-            let mut rng = crate::rng::Stream::derive(scenario.seed, "plan", &format!("{name}/root"), 0);
-            let input = SearchInput {
-                model,
-                name,
-                spec: &tree.spec,
-                prior: &scenario.theta.prior,
-                theta_grid,
-                jtables: tree.set.iter().map(|p| &out.jtables[p]).collect(),
-                rollout: match tree.leaf {
-                    Leaf::Bayes => None,
-                    Leaf::Rollout { policy, step_cap } => Some((&out.policies[&policy], step_cap)),
-                },
-                root: model.initial(scenario.evaluation.start, 0.0, &mut rng),
-                seed: scenario.seed,
-                tick: &tick,
-            };
-            let (grown, n) = search(&input, &mut lane);
-            let topic = Topic::node(name);
-            for node in grown.nodes() {
-                lane.record_with(&topic, || grown.node_record(node));
-            }
-            lane.boundary();
-            (*id, grown, n)
-        })
-        .collect();
-    drop(ordered);
+    let grown: Option<Vec<(Tree, u64)>> = units.run(Stage::Tree, 0..trees.len(), trees.len(), rec, |i, lane| {
+        let tree = trees[i].1;
+        let name = &tree.name;
+        let mut rng = crate::rng::Stream::derive(scenario.seed, "plan", &format!("{name}/root"), 0);
+        let input = SearchInput {
+            model,
+            name,
+            spec: &tree.spec,
+            prior: &scenario.theta.prior,
+            theta_grid,
+            jtables: tree.set.iter().map(|p| &out.jtables[p]).collect(),
+            rollout: match tree.leaf {
+                Leaf::Bayes => None,
+                Leaf::Rollout { policy, step_cap } => Some((&out.policies[&policy], step_cap)),
+            },
+            root: model.initial(scenario.evaluation.start, 0.0, &mut rng),
+            seed: scenario.seed,
+            tick: &tick,
+        };
+        let (grown, n) = search(&input, lane);
+        let topic = Topic::node(name);
+        for node in grown.nodes() {
+            lane.record_with(&topic, || grown.node_record(node));
+        }
+        lane.boundary();
+        (grown, n)
+    })?;
     progress.finish_stage();
+    let Some(grown) = grown else { return Ok(None) };
+    let ids: Vec<_> = trees.iter().map(|(id, _)| *id).collect();
     let mut transitions = 0;
-    for (id, tree, n) in grown {
+    for (id, (tree, n)) in ids.into_iter().zip(grown) {
         transitions += n;
         let stage = format!("tree/{}", out.names.tree_of(id).name);
         note_digest(rec, out, &stage, codec::digest(&tree));
         out.trees.insert(id, tree);
     }
     rec.boundary();
-    transitions
+    Ok(Some(transitions))
 }
 
-/// Evaluation rows in order, episodes in parallel.
-pub fn eval_stage<M: Model>(cx: &StageContext<'_, M>, out: &mut RunOutput, rec: &mut (dyn Recorder + Send)) -> u64 {
-    let StageContext { model, scenario, theta_grid, progress } = *cx;
+/// An evaluation unit's result: its episodes with their handovers (which an episode's own
+/// serialisation leaves out of the row's digest).
+type EpisodesWithSwitches = Vec<(EpisodeResult, Option<Switch>)>;
+
+/// Evaluation rows in order; each row's episodes in work units of [`EVAL_UNIT_EPISODES`], run in
+/// parallel (and in parallel jobs within a unit).
+pub fn eval_stage<M: Model>(cx: &StageContext<'_, M>, out: &mut RunOutput, rec: &mut (dyn Recorder + Send)) -> Result<Option<u64>> {
+    let StageContext { model, scenario, theta_grid, progress, units } = *cx;
     let tick = |n: u64| progress.advance(n);
     let bins = scenario.evaluation.bins.clone().unwrap_or_else(|| theta_grid.edges.clone());
     let spec = &scenario.evaluation;
+    let per_row = spec.episodes.div_ceil(EVAL_UNIT_EPISODES) as usize;
+    let total = per_row * spec.policies.len();
     let mut transitions = 0;
-    for row in &spec.policies {
+    let mut rows = Vec::new();
+    for (r, row) in spec.policies.iter().enumerate() {
         progress.stage(&format!("eval {row}"), u64::from(spec.episodes));
         let job = EvalJob { spec, bins: &bins, seed: scenario.seed, tick: &tick };
-        let output = evaluate(model, row, || controller_for(out, theta_grid, row), &job, rec);
+        let first = r * per_row;
+        let done: Option<Vec<EpisodesWithSwitches>> = units.run(Stage::Eval, first..first + per_row, total, rec, |i, lane| {
+            let block = (i - first) as u32;
+            let range = block * EVAL_UNIT_EPISODES..((block + 1) * EVAL_UNIT_EPISODES).min(spec.episodes);
+            let episodes = evaluate_range(model, row, || controller_for(out, theta_grid, row), &job, range, lane);
+            episodes
+                .into_iter()
+                .map(|mut e| {
+                    let switch = e.switch.take();
+                    (e, switch)
+                })
+                .collect()
+        })?;
         progress.finish_stage();
+        let Some(done) = done else { continue };
+        let episodes = done.into_iter().flatten().map(|(e, switch)| EpisodeResult { switch, ..e }).collect();
+        let output = EvalOutput::of(row, episodes, &bins);
         transitions += output.transitions;
         rec.record(&Topic::tally(row), &output.tally);
         note_digest(rec, out, &format!("eval/{row}"), codec::digest(&(&output.episodes, &output.tally)));
         rec.boundary();
-        out.evals.push(output);
+        rows.push(output);
     }
-    transitions
+    if units.stops_after(Stage::Eval) {
+        return Ok(None);
+    }
+    out.evals.extend(rows);
+    Ok(Some(transitions))
 }
 
 /// min_u Q(s, u) per state for a learned policy, or for a mirror from its original's table read

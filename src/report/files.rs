@@ -44,7 +44,8 @@ pub fn write_run_dir(dir: &Path, scenario: &Scenario, out: &RunOutput, threads: 
     let digests = serde_json::to_string_pretty(&out.digests).expect("digests serialise") + "\n";
     write_atomic(&dir.join("digests.json"), &digests)?;
     write_atomic(&dir.join("table1.md"), &table1(scenario, &table_rows(out)))?;
-    write_atomic(&dir.join("timings.md"), &timings_md(&out.timings, threads, peak_memory_bytes))?;
+    let timings = timings_md(&out.timings, threads, peak_memory_bytes) + &super::critical_path_md(&out.unit_times);
+    write_atomic(&dir.join("timings.md"), &timings)?;
     let handed: Vec<_> = out.evals.iter().map(|e| (e.row.clone(), e.tally.episodes, handed_of_eval(e))).collect();
     if let Some(md) = handovers_md(&handed, scenario.costs.outside) {
         write_atomic(&dir.join("handovers.md"), &md)?;

@@ -41,9 +41,19 @@ pub struct RunDir {
 }
 
 /// What an existing directory holds that a new run would replace.
+/// The folder of a run's work units while it runs (`pipeline::units`); removed once the run
+/// directory is complete.
+pub const UNITS_DIR: &str = "units";
+
 fn previous_run(dir: &Path) -> Option<String> {
     if dir.join("run.mcap").exists() || dir.join("digests.json").exists() {
         return Some("a finished run".into());
+    }
+    if dir.join(UNITS_DIR).exists() {
+        return Some(format!(
+            "the work units of an unfinished run (`tenon run --resume {}` continues it; shards merge with `--merge eval`)",
+            dir.display()
+        ));
     }
     if let Ok(meta) = std::fs::metadata(dir.join("run.mcap.part")) {
         return Some(format!("a killed run's run.mcap.part ({} bytes; `tenon recover` saves its records)", meta.len()));
@@ -78,15 +88,63 @@ impl RunDir {
                     dir.display()
                 )));
             }
-            for file in RUN_FILES.iter().flat_map(|name| [dir.join(name), dir.join(format!("{name}.part"))]) {
-                match std::fs::remove_file(&file) {
-                    Ok(()) => {}
-                    Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
-                    Err(e) => return Err(Error::io(&file, e)),
-                }
-            }
+            remove_run_files(dir)?;
+            remove_units(dir)?;
         }
         Ok(RunDir { path: dir.to_path_buf(), _lock: lock })
+    }
+
+    /// Claims `dir` to finish the run whose work units it holds (`--resume`, `--merge eval`):
+    /// refuses a finished run or another writer, removes what a killed writer left of the run
+    /// files (its `run.mcap.part` among them: the log is written again from the units), and keeps
+    /// the units.
+    pub fn claim_to_continue(dir: &Path) -> Result<RunDir> {
+        if !dir.join(UNITS_DIR).is_dir() {
+            return Err(Error::Usage(format!("{}: no work units to continue from (expected a folder {UNITS_DIR}/ there)", dir.display())));
+        }
+        let lock_path = dir.join(LOCK_FILE);
+        let lock = OpenOptions::new().create(true).truncate(false).write(true).open(&lock_path).map_err(|e| Error::io(&lock_path, e))?;
+        match lock.try_lock() {
+            Ok(()) => {}
+            Err(TryLockError::WouldBlock) => {
+                return Err(Error::Usage(format!(
+                    "{}: another tenon run is writing this directory (it holds {})",
+                    dir.display(),
+                    lock_path.display()
+                )));
+            }
+            Err(TryLockError::Error(e)) => return Err(Error::io(&lock_path, e)),
+        }
+        if dir.join("run.mcap").exists() || dir.join("digests.json").exists() {
+            return Err(Error::Usage(format!("{}: the directory already holds a finished run", dir.display())));
+        }
+        remove_run_files(dir)?;
+        Ok(RunDir { path: dir.to_path_buf(), _lock: lock })
+    }
+
+    /// Removes the work units once the run directory is complete.
+    pub fn finish_units(&self) -> Result<()> {
+        remove_units(&self.path)
+    }
+}
+
+fn remove_run_files(dir: &Path) -> Result<()> {
+    for file in RUN_FILES.iter().flat_map(|name| [dir.join(name), dir.join(format!("{name}.part"))]) {
+        match std::fs::remove_file(&file) {
+            Ok(()) => {}
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+            Err(e) => return Err(Error::io(&file, e)),
+        }
+    }
+    Ok(())
+}
+
+fn remove_units(dir: &Path) -> Result<()> {
+    let units = dir.join(UNITS_DIR);
+    match std::fs::remove_dir_all(&units) {
+        Ok(()) => Ok(()),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(()),
+        Err(e) => Err(Error::io(&units, e)),
     }
 }
 

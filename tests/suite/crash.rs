@@ -1,7 +1,8 @@
 //! Crash safety: runs killed with SIGKILL at seeded random moments leave a `.part` file that
 //! keeps every flushed message (so every flushed episode), readable by tenon, by the Python
 //! `mcap` package (when `TENON_PYTHON` names an interpreter that has it, as in `.ci/run`), by
-//! `tenon recover` and by `tenon replay`.
+//! `tenon recover` and by `tenon replay`; and `tenon run --resume` continues each of them to the
+//! bytes of the uninterrupted run.
 
 use super::common::{root, tenon_bin};
 use std::path::Path;
@@ -42,6 +43,26 @@ fn last_flush(trace: &Path) -> u64 {
     complete.lines().last().map_or(0, |l| l.parse().unwrap())
 }
 
+/// `tenon run --resume out` after a kill: the run directory ends byte-identical to the
+/// uninterrupted run's; (units read back, units computed) as it reported them. A kill before the
+/// run wrote anything leaves nothing to resume: (0, 0).
+fn resume_matches(scenario: &str, out: &Path, reference: &Path, i: u64) -> (u64, u64) {
+    if !out.join("units/run.json").exists() {
+        return (0, 0);
+    }
+    let run = Command::new(tenon_bin()).args(["run", "--resume", out.to_str().unwrap()]).output().unwrap();
+    assert!(run.status.success(), "{scenario} kill {i}: resume: {}", String::from_utf8_lossy(&run.stderr));
+    for file in ["run.mcap", "digests.json", "table1.md"] {
+        let (got, want) = (std::fs::read(out.join(file)).unwrap(), std::fs::read(reference.join(file)).unwrap());
+        assert!(got == want, "{scenario} kill {i}: the resumed run's {file} differs from the uninterrupted run's");
+    }
+    assert!(!out.join("units").exists(), "{scenario} kill {i}: the finished run keeps no units");
+    let text = String::from_utf8_lossy(&run.stdout);
+    let line = text.lines().find(|l| l.contains("read back from")).expect("a resumed run says what it kept");
+    let words: Vec<&str> = line.split_whitespace().collect();
+    (words[0].parse().unwrap(), words[words.len() - 2].trim_end_matches(',').parse().unwrap())
+}
+
 fn python_count(file: &Path) -> Option<u64> {
     let python = std::env::var_os("TENON_PYTHON")?;
     let out = Command::new(python).arg(root().join("tools/count_partial.py")).arg(file).output().unwrap();
@@ -54,6 +75,7 @@ fn killed_runs_keep_every_flushed_episode() {
     let dir = std::env::temp_dir().join(format!("tenon-kill-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let (mut kills, mut flushed_episodes, mut finished_first, mut python_checked, mut replayed) = (0, 0u64, 0, 0, 0);
+    let (mut resumed, mut units_kept, mut units_redone) = (0, 0, 0);
     for (scenario, count) in PLAN {
         let sdir = dir.join(scenario);
         std::fs::create_dir_all(&sdir).unwrap();
@@ -85,7 +107,13 @@ fn killed_runs_keep_every_flushed_episode() {
             kills += 1;
             landed += 1;
             let part = out.join("run.mcap.part");
+            let mut resume = || {
+                let (kept, redone) = resume_matches(scenario, &out, &sdir.join("reference"), i);
+                resumed += u32::from(kept + redone > 0);
+                (units_kept, units_redone) = (units_kept + kept, units_redone + redone);
+            };
             if !part.exists() {
+                resume();
                 continue; // killed before the file was created
             }
             let log = read_run_partial(&part).unwrap_or_else(|e| panic!("{scenario} kill {i}: {e}"));
@@ -131,11 +159,13 @@ fn killed_runs_keep_every_flushed_episode() {
                 }
                 replayed += 1;
             }
+            resume();
         }
     }
     println!(
-        "kills: {kills} (plus {finished_first} runs that finished first); flushed episodes kept: {flushed_episodes}; Python reader checked {python_checked}; partial files replayed bit-exact: {replayed}"
+        "kills: {kills} (plus {finished_first} runs that finished first); flushed episodes kept: {flushed_episodes}; Python reader checked {python_checked}; partial files replayed bit-exact: {replayed}; resumed byte-identical: {resumed} ({units_kept} work units kept, {units_redone} redone)"
     );
+    assert!(resumed >= kills / 2 && units_kept > 0, "resume was checked {resumed} times, keeping {units_kept} units");
     // Not vacuous: had no kill landed after an episode was flushed (or had the recorder stopped
     // flushing before the end), `readable >= flushed` would hold with flushed = 0 every time.
     assert!(flushed_episodes > 0, "no kill landed after an episode was flushed: nothing about episodes was checked");

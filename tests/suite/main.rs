@@ -11,4 +11,5 @@ mod golden;
 mod peg;
 mod properties;
 mod scenario_errors;
+mod shards;
 mod tidy;

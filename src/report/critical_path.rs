@@ -1,0 +1,73 @@
+//! How long a run would take on N machines, from its work units' measured wall times: stages
+//! run one after another (each waits for the merge of the one before), and within a stage a unit
+//! goes to shard `index mod N`, as `tenon run --shard K/N` assigns it, so a stage lasts as long
+//! as its busiest shard. Merges and reading units back are left out (they are not measured here).
+
+use crate::record::Stage;
+use std::collections::BTreeMap;
+use std::fmt::Write;
+
+/// Machine counts the table shows.
+pub const MACHINES: [u32; 3] = [1, 8, 64];
+
+/// The stage's length on `n` machines: the largest sum of unit times over one shard's units.
+pub fn stage_on(times: &[f64], n: u32) -> f64 {
+    let count = n.max(1) as usize;
+    let mut shards = vec![0.0f64; count];
+    for (i, t) in times.iter().enumerate() {
+        shards[i % count] += t;
+    }
+    shards.into_iter().fold(0.0, f64::max)
+}
+
+/// The markdown table of the critical path, a row per stage with units and one column per
+/// machine count, and the run's total; empty when no unit was timed.
+pub fn critical_path_md(unit_times: &BTreeMap<Stage, Vec<f64>>) -> String {
+    if unit_times.values().all(|t| t.is_empty()) {
+        return String::new();
+    }
+    let mut md = String::from(
+        "\n## Critical path on N machines (from the work units' wall times)\n\nEach unit's wall seconds as measured in this run (units that ran side by side on this machine's threads shared its cores); a stage on N machines lasts as long as its busiest `--shard K/N`.\n\n| stage | units | unit s (sum) | longest unit s |",
+    );
+    for n in MACHINES {
+        let _ = write!(md, " N = {n} s |");
+    }
+    md.push_str("\n| --- | ---: | ---: | ---: |");
+    md.push_str(&" ---: |".repeat(MACHINES.len()));
+    md.push('\n');
+    let mut totals = [0.0f64; MACHINES.len()];
+    for (stage, times) in unit_times {
+        let longest = times.iter().copied().fold(0.0, f64::max);
+        let _ = write!(md, "| {} | {} | {:.1} | {:.1} |", stage.name(), times.len(), times.iter().sum::<f64>(), longest);
+        for (k, n) in MACHINES.iter().enumerate() {
+            let s = stage_on(times, *n);
+            totals[k] += s;
+            let _ = write!(md, " {s:.1} |");
+        }
+        md.push('\n');
+    }
+    md.push_str("| run (stages in sequence) | | | |");
+    for t in totals {
+        let _ = write!(md, " {t:.1} |");
+    }
+    md.push('\n');
+    md
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_stage_lasts_as_long_as_its_busiest_shard() {
+        let times = [5.0, 1.0, 1.0, 1.0, 2.0];
+        assert_eq!(stage_on(&times, 1), 10.0);
+        // Shard 0 of 2 takes units 0, 2, 4 (8 s), shard 1 units 1, 3 (2 s).
+        assert_eq!(stage_on(&times, 2), 8.0);
+        assert_eq!(stage_on(&times, 64), 5.0, "more machines than units: the longest unit");
+        let md = critical_path_md(&BTreeMap::from([(Stage::Tree, times.to_vec()), (Stage::Learn, vec![3.0])]));
+        assert!(md.contains("| learn | 1 | 3.0 | 3.0 | 3.0 | 3.0 | 3.0 |"), "{md}");
+        assert!(md.contains("| run (stages in sequence) | | | | 13.0 | 8.0 | 8.0 |"), "{md}");
+        assert_eq!(critical_path_md(&BTreeMap::new()), "");
+    }
+}

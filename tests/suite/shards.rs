@@ -1,0 +1,99 @@
+//! Stage shards: `tenon run --stage S --shard K/N` for every stage, each followed by
+//! `--merge S`, ends with a run directory byte-identical to one `tenon run` in one process; a
+//! missing, duplicated, foreign or cut unit is an error naming it (exit 2), never another run.
+
+use super::common::{root, tenon};
+use std::path::{Path, PathBuf};
+
+const STAGES: [&str; 4] = ["learn", "jtable", "tree", "eval"];
+
+fn temp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("tenon-shards-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+fn scenario(name: &str) -> String {
+    root().join(format!("scenarios/{name}.toml")).to_str().unwrap().to_string()
+}
+
+/// `tenon run SCENARIO --profile ci --out OUT` plus `extra`: (exit code, stdout, stderr).
+fn run(name: &str, out: &Path, extra: &[&str]) -> (i32, String, String) {
+    let scenario = scenario(name);
+    let mut args = vec!["run", scenario.as_str(), "--profile", "ci", "--out", out.to_str().unwrap()];
+    args.extend_from_slice(extra);
+    tenon(&args)
+}
+
+fn ok(result: (i32, String, String)) -> String {
+    assert_eq!(result.0, 0, "{}", result.2);
+    result.1
+}
+
+/// Every stage as `n` shards run last to first (one thread each), then its merge.
+fn sharded(name: &str, out: &Path, n: u32) {
+    for stage in STAGES {
+        for k in (0..n).rev() {
+            ok(run(name, out, &["--stage", stage, "--shard", &format!("{k}/{n}"), "--threads", "1"]));
+        }
+        let merged = ok(run(name, out, &["--merge", stage]));
+        assert!(merged.contains("run digest") || merged.contains("merged stages up to"), "{merged}");
+    }
+}
+
+#[test]
+fn sharded_stages_merge_to_the_bytes_of_one_process() {
+    for name in ["tiger", "chain"] {
+        let one = temp(&format!("{name}-one"));
+        ok(run(name, &one, &["--threads", "2"]));
+        let many = temp(&format!("{name}-many"));
+        sharded(name, &many, 3);
+        for file in ["run.mcap", "digests.json", "table1.md"] {
+            assert!(std::fs::read(one.join(file)).unwrap() == std::fs::read(many.join(file)).unwrap(), "{name}: {file} differs");
+        }
+        assert!(!many.join("units").exists(), "{name}: the merged run keeps no units");
+        for dir in [one, many] {
+            let _ = std::fs::remove_dir_all(dir);
+        }
+    }
+}
+
+#[test]
+fn a_missing_duplicated_foreign_or_cut_unit_is_named() {
+    let out = temp("errors");
+    ok(run("tiger", &out, &["--stage", "learn", "--shard", "0/1"]));
+    ok(run("tiger", &out, &["--merge", "learn"]));
+    ok(run("tiger", &out, &["--stage", "jtable", "--shard", "0/2"]));
+    // Shard 1/2 has not run: the merge and the next stage's shards name the first unit it owes.
+    for extra in [&["--merge", "jtable"][..], &["--stage", "tree", "--shard", "0/1"]] {
+        let (code, _, err) = run("tiger", &out, extra);
+        assert_eq!(code, 2, "{err}");
+        assert!(err.contains("units/jtable/00001.unit: missing") && err.contains("shard 1/2 of stage jtable has not finished it"), "{err}");
+    }
+    let (code, _, err) = run("tiger", &out, &["--stage", "jtable", "--shard", "1/3"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("units/jtable/00000.unit: written by shard 0/2 but this is shard 1/3") && err.contains("duplicate"), "{err}");
+    let (code, _, err) = run("tiger", &out, &["--stage", "jtable", "--shard", "1/2", "--set", "seed=9"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("units/run.json: the units there belong to another run (scenario digest"), "{err}");
+    let (code, _, err) = run("tiger", &out, &["--stage", "jtable", "--shard", "1/2", "--log", "full"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("log full"), "{err}");
+    ok(run("tiger", &out, &["--stage", "jtable", "--shard", "1/2"]));
+    let unit = out.join("units/jtable/00003.unit");
+    let bytes = std::fs::read(&unit).unwrap();
+    std::fs::write(&unit, &bytes[..bytes.len() - 3]).unwrap();
+    let (code, _, err) = run("tiger", &out, &["--merge", "jtable"]);
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("units/jtable/00003.unit: at byte") && err.contains("expected the end marker TENONEND (the unit was cut short)"),
+        "{err}"
+    );
+    let (code, _, err) = run("tiger", &out, &["--stage", "policy", "--shard", "0/2"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("--stage policy: expected one of learn, jtable, tree, eval"), "{err}");
+    let (code, _, err) = run("tiger", &out, &[]);
+    assert_eq!(code, 2, "a plain run does not overwrite units");
+    assert!(err.contains("the work units of an unfinished run"), "{err}");
+    let _ = std::fs::remove_dir_all(&out);
+}
