@@ -68,19 +68,7 @@ impl RunDir {
     /// earlier run's files.
     pub fn claim(dir: &Path, force: bool) -> Result<RunDir> {
         std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
-        let lock_path = dir.join(LOCK_FILE);
-        let lock = OpenOptions::new().create(true).truncate(false).write(true).open(&lock_path).map_err(|e| Error::io(&lock_path, e))?;
-        match lock.try_lock() {
-            Ok(()) => {}
-            Err(TryLockError::WouldBlock) => {
-                return Err(Error::Usage(format!(
-                    "--out {}: another tenon run is writing this directory (it holds {}); wait for it or choose another --out",
-                    dir.display(),
-                    lock_path.display()
-                )));
-            }
-            Err(TryLockError::Error(e)) => return Err(Error::io(&lock_path, e)),
-        }
+        let lock = lock(dir)?;
         if let Some(what) = previous_run(dir) {
             if !force {
                 return Err(Error::Usage(format!(
@@ -102,19 +90,7 @@ impl RunDir {
         if !dir.join(UNITS_DIR).is_dir() {
             return Err(Error::Usage(format!("{}: no work units to continue from (expected a folder {UNITS_DIR}/ there)", dir.display())));
         }
-        let lock_path = dir.join(LOCK_FILE);
-        let lock = OpenOptions::new().create(true).truncate(false).write(true).open(&lock_path).map_err(|e| Error::io(&lock_path, e))?;
-        match lock.try_lock() {
-            Ok(()) => {}
-            Err(TryLockError::WouldBlock) => {
-                return Err(Error::Usage(format!(
-                    "{}: another tenon run is writing this directory (it holds {})",
-                    dir.display(),
-                    lock_path.display()
-                )));
-            }
-            Err(TryLockError::Error(e)) => return Err(Error::io(&lock_path, e)),
-        }
+        let lock = lock(dir)?;
         if dir.join("run.mcap").exists() || dir.join("digests.json").exists() {
             return Err(Error::Usage(format!("{}: the directory already holds a finished run", dir.display())));
         }
@@ -125,6 +101,21 @@ impl RunDir {
     /// Removes the work units once the run directory is complete.
     pub fn finish_units(&self) -> Result<()> {
         remove_units(&self.path)
+    }
+}
+
+/// `dir`'s lock, taken: refused at once (exit 2, naming the directory) while another run holds it.
+fn lock(dir: &Path) -> Result<File> {
+    let lock_path = dir.join(LOCK_FILE);
+    let lock = OpenOptions::new().create(true).truncate(false).write(true).open(&lock_path).map_err(|e| Error::io(&lock_path, e))?;
+    match lock.try_lock() {
+        Ok(()) => Ok(lock),
+        Err(TryLockError::WouldBlock) => Err(Error::Usage(format!(
+            "--out {}: another tenon run is writing this directory (it holds {}); wait for it or choose another --out",
+            dir.display(),
+            lock_path.display()
+        ))),
+        Err(TryLockError::Error(e)) => Err(Error::io(&lock_path, e)),
     }
 }
 
