@@ -44,14 +44,18 @@ impl Event {
     pub(crate) fn encode(&self, out: &mut Vec<u8>) {
         match self {
             Event::Boundary => out.push(0),
-            Event::Push(m) => {
-                let path = m.topic.path();
-                out.push(1);
-                for part in [path.as_bytes(), &m.json] {
-                    out.extend_from_slice(&(part.len() as u32).to_le_bytes());
-                    out.extend_from_slice(part);
-                }
-            }
+            Event::Push(m) => Event::encode_push(m, out),
+        }
+    }
+
+    /// [`Event::encode`] of `Event::Push(message)`, from a borrowed message (a unit file writes
+    /// every message its lane also keeps, and need not copy it for that).
+    pub(crate) fn encode_push(message: &Message, out: &mut Vec<u8>) {
+        let path = message.topic.path();
+        out.push(1);
+        for part in [path.as_bytes(), &message.json] {
+            out.extend_from_slice(&(part.len() as u32).to_le_bytes());
+            out.extend_from_slice(part);
         }
     }
 

@@ -13,6 +13,7 @@ mod report;
 mod run;
 mod shard;
 mod tree;
+mod units;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -57,6 +58,8 @@ enum Command {
     Recover(recover::RecoverArgs),
     /// A finished run's rounded Table 1 and exact digests as a golden JSON file, for `tenon run --expect`.
     Publish(publish::PublishArgs),
+    /// The work units a running, killed or sharded run has finished, and the critical path on 1, 8 and 64 machines.
+    Units(units::UnitsArgs),
 }
 
 /// Parses the command line, runs the command, and maps errors to the exit-code table.
@@ -73,6 +76,7 @@ pub fn main() -> ExitCode {
         Command::Render(args) => render::render(args),
         Command::Recover(args) => recover::recover(args),
         Command::Publish(args) => publish::publish(args),
+        Command::Units(args) => units::units(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

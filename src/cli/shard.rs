@@ -99,7 +99,7 @@ pub fn run_shard(scenario: &Scenario, profile: &str, level: Option<Level>, dir: 
     crate::run_scenario_units(scenario, None, &plan, &mut Discard(level), &crate::pipeline::Quiet)?;
     let (read, computed) = plan.counts();
     let times = plan.times();
-    let mine: Vec<String> = times.get(&stage).into_iter().flatten().map(|(i, s)| format!("{i} ({s:.1} s)")).collect();
+    let mine: Vec<String> = times.get(&stage).into_iter().flat_map(|t| &t.done).map(|(i, s)| format!("{i} ({s:.1} s)")).collect();
     println!(
         "shard {shard} of stage {}: {} unit(s) on file in {} [{}]; {computed} computed, {read} read back; {:.1} s",
         stage.name(),

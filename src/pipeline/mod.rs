@@ -22,7 +22,7 @@ use crate::record::{DigestRecord, Message, NullRecorder, RecordExt, Recorder, St
 use crate::scenario::{Leaf, Names, PolicyId, ResolvedTree, Row, Scenario, TreeId};
 pub use stages::{EVAL_UNIT_EPISODES, StageContext};
 use std::collections::BTreeMap;
-pub use units::{Discard, Shard, UnitPlan};
+pub use units::{Discard, Shard, UnitPlan, UnitTimes};
 
 /// Everything a run produced, keyed by the scenario's resolved ids.
 #[derive(Debug)]
@@ -40,7 +40,7 @@ pub struct RunOutput {
     pub timings: Vec<StageTiming>,
     /// Wall seconds of every work unit, by stage, in index order (computed by this process or
     /// read from the unit's file): what the critical path on many machines is estimated from.
-    pub unit_times: BTreeMap<Stage, Vec<f64>>,
+    pub unit_times: BTreeMap<Stage, UnitTimes>,
 }
 
 /// Progress reports for long stages (the CLI shows bars; tests pass a no-op).
@@ -166,7 +166,7 @@ pub fn run_units<M: Model>(
         let before_shard = units.shard_stage().is_some_and(|s| *stage < s);
         let stage_rec: &mut (dyn Recorder + Send) = if before_shard { &mut NullRecorder } else { &mut *rec };
         let finished = run_stage(&cx, *stage, &mut out, stage_rec)?;
-        out.unit_times = units.times().into_iter().map(|(s, t)| (s, t.into_iter().map(|(_, wall)| wall).collect())).collect();
+        out.unit_times = units.times();
         if !finished || units.ends_with(*stage) {
             return Ok(out);
         }

@@ -76,6 +76,33 @@ pub struct UnitHeader {
     pub level: Option<String>,
 }
 
+/// The measured wall seconds of one stage's units: those finished so far, of how many.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct UnitTimes {
+    /// Units in the stage.
+    pub of: usize,
+    /// (index, wall seconds) of every finished unit, in index order.
+    pub done: Vec<(usize, f64)>,
+}
+
+/// The wall seconds of every complete unit file in `dir` (a run's `units/`), by stage: what a
+/// running, killed or sharded run has finished so far. A damaged unit file is an error naming it.
+pub fn times_on_file(dir: &Path) -> Result<BTreeMap<Stage, UnitTimes>> {
+    let mut by_stage = BTreeMap::new();
+    for stage in Stage::ALL {
+        let mut times = UnitTimes::default();
+        for path in unit_files(dir, stage) {
+            let unit = UnitFile::open(&path)?;
+            times.of = unit.header.units as usize;
+            times.done.push((unit.header.index as usize, unit.wall_s));
+        }
+        if !times.done.is_empty() {
+            by_stage.insert(stage, times);
+        }
+    }
+    Ok(by_stage)
+}
+
 /// How a run treats its stages' units.
 pub struct UnitPlan {
     /// `DIR/units`, or `None`: no unit files (in-process runs and tests).
@@ -88,8 +115,9 @@ pub struct UnitPlan {
     compute: bool,
     /// Stop after this stage (a merge of the stages up to it).
     until: Option<Stage>,
-    /// Wall seconds of every unit, computed here or read from its file: (stage, index) → s.
-    times: Mutex<BTreeMap<(Stage, usize), f64>>,
+    /// Every unit computed here or read from its file: (stage, index) → (the stage's unit
+    /// count, the unit's wall seconds).
+    times: Mutex<BTreeMap<(Stage, usize), (usize, f64)>>,
     /// Units read back from their files, and units computed, by this process.
     read: AtomicU64,
     computed: AtomicU64,
@@ -147,11 +175,13 @@ impl UnitPlan {
         self.until == Some(stage)
     }
 
-    /// Wall seconds of each unit seen, by stage, in index order.
-    pub fn times(&self) -> BTreeMap<Stage, Vec<(usize, f64)>> {
-        let mut by_stage: BTreeMap<Stage, Vec<(usize, f64)>> = BTreeMap::new();
-        for ((stage, i), s) in self.times.lock().unwrap_or_else(std::sync::PoisonError::into_inner).iter() {
-            by_stage.entry(*stage).or_default().push((*i, *s));
+    /// The wall seconds of each unit seen, by stage, in index order.
+    pub fn times(&self) -> BTreeMap<Stage, UnitTimes> {
+        let mut by_stage: BTreeMap<Stage, UnitTimes> = BTreeMap::new();
+        for ((stage, i), (of, s)) in self.times.lock().unwrap_or_else(std::sync::PoisonError::into_inner).iter() {
+            let stage = by_stage.entry(*stage).or_default();
+            stage.of = *of;
+            stage.done.push((*i, *s));
         }
         by_stage
     }
@@ -195,7 +225,7 @@ impl UnitPlan {
                 {
                     let unit = UnitFile::open(path)?;
                     unit.check(self, stage, i, total, shard)?;
-                    self.note_time(stage, i, unit.wall_s);
+                    self.note_time(stage, i, total, unit.wall_s);
                     self.read.fetch_add(1, Ordering::Relaxed);
                     if shard.is_some() {
                         return Ok(None); // a shard run again keeps what it finished
@@ -215,7 +245,7 @@ impl UnitPlan {
                 let clock = Instant::now();
                 let result = compute(i, &mut lane);
                 let wall_s = clock.elapsed().as_secs_f64();
-                self.note_time(stage, i, wall_s);
+                self.note_time(stage, i, total, wall_s);
                 self.computed.fetch_add(1, Ordering::Relaxed);
                 if let Some(writer) = lane.file.take() {
                     writer.finish(&result, wall_s)?;
@@ -233,8 +263,8 @@ impl UnitPlan {
         Ok((!self.stops_after(stage)).then_some(units))
     }
 
-    fn note_time(&self, stage: Stage, index: usize, wall_s: f64) {
-        self.times.lock().unwrap_or_else(std::sync::PoisonError::into_inner).insert((stage, index), wall_s);
+    fn note_time(&self, stage: Stage, index: usize, total: usize, wall_s: f64) {
+        self.times.lock().unwrap_or_else(std::sync::PoisonError::into_inner).insert((stage, index), (total, wall_s));
     }
 
     fn header(&self, stage: Stage, index: usize, total: usize, shard: Shard) -> UnitHeader {
@@ -320,13 +350,13 @@ impl Recorder for UnitLane<'_, '_> {
     }
     fn push(&mut self, message: Message) {
         if let Some(file) = &mut self.file {
-            file.event(&Event::Push(message.clone()));
+            file.event(|out| Event::encode_push(&message, out));
         }
         self.lane.push(message);
     }
     fn boundary(&mut self) {
         if let Some(file) = &mut self.file {
-            file.event(&Event::Boundary);
+            file.event(|out| Event::Boundary.encode(out));
         }
         self.lane.boundary();
     }
@@ -372,12 +402,13 @@ impl UnitWriter {
         })
     }
 
-    fn event(&mut self, event: &Event) {
+    /// Appends one event, encoded by `encode` (one of [`Event`]'s encoders).
+    fn event(&mut self, encode: impl FnOnce(&mut Vec<u8>)) {
         if self.error.is_some() {
             return;
         }
         self.scratch.clear();
-        event.encode(&mut self.scratch);
+        encode(&mut self.scratch);
         self.events_len += self.scratch.len() as u64;
         if let Err(e) = self.out.write_all(&self.scratch) {
             self.error = Some(e);

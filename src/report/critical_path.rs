@@ -3,6 +3,7 @@
 //! goes to shard `index mod N`, as `tenon run --shard K/N` assigns it, so a stage lasts as long
 //! as its busiest shard. Merges and reading units back are left out (they are not measured here).
 
+use crate::pipeline::UnitTimes;
 use crate::record::Stage;
 use std::collections::BTreeMap;
 use std::fmt::Write;
@@ -10,20 +11,22 @@ use std::fmt::Write;
 /// Machine counts the table shows.
 pub const MACHINES: [u32; 3] = [1, 8, 64];
 
-/// The stage's length on `n` machines: the largest sum of unit times over one shard's units.
-pub fn stage_on(times: &[f64], n: u32) -> f64 {
+/// The stage's length on `n` machines: the largest sum of unit times over one shard's units,
+/// given the finished units as (index, wall seconds).
+pub fn stage_on(done: &[(usize, f64)], n: u32) -> f64 {
     let count = n.max(1) as usize;
     let mut shards = vec![0.0f64; count];
-    for (i, t) in times.iter().enumerate() {
+    for (i, t) in done {
         shards[i % count] += t;
     }
     shards.into_iter().fold(0.0, f64::max)
 }
 
 /// The markdown table of the critical path, a row per stage with units and one column per
-/// machine count, and the run's total; empty when no unit was timed.
-pub fn critical_path_md(unit_times: &BTreeMap<Stage, Vec<f64>>) -> String {
-    if unit_times.values().all(|t| t.is_empty()) {
+/// machine count, and the run's total; empty when no unit was timed. A stage not finished
+/// shows its units as "done of all" and its columns cover the finished ones only.
+pub fn critical_path_md(unit_times: &BTreeMap<Stage, UnitTimes>) -> String {
+    if unit_times.values().all(|t| t.done.is_empty()) {
         return String::new();
     }
     let mut md = String::from(
@@ -37,10 +40,15 @@ pub fn critical_path_md(unit_times: &BTreeMap<Stage, Vec<f64>>) -> String {
     md.push('\n');
     let mut totals = [0.0f64; MACHINES.len()];
     for (stage, times) in unit_times {
-        let longest = times.iter().copied().fold(0.0, f64::max);
-        let _ = write!(md, "| {} | {} | {:.1} | {:.1} |", stage.name(), times.len(), times.iter().sum::<f64>(), longest);
+        let walls = times.done.iter().map(|(_, t)| *t);
+        let longest = walls.clone().fold(0.0, f64::max);
+        let units = match times.done.len() {
+            done if done >= times.of => done.to_string(),
+            done => format!("{done} of {}", times.of),
+        };
+        let _ = write!(md, "| {} | {units} | {:.1} | {:.1} |", stage.name(), walls.sum::<f64>(), longest);
         for (k, n) in MACHINES.iter().enumerate() {
-            let s = stage_on(times, *n);
+            let s = stage_on(&times.done, *n);
             totals[k] += s;
             let _ = write!(md, " {s:.1} |");
         }
@@ -60,14 +68,23 @@ mod tests {
 
     #[test]
     fn a_stage_lasts_as_long_as_its_busiest_shard() {
-        let times = [5.0, 1.0, 1.0, 1.0, 2.0];
+        let times: Vec<(usize, f64)> = [5.0, 1.0, 1.0, 1.0, 2.0].into_iter().enumerate().collect();
         assert_eq!(stage_on(&times, 1), 10.0);
         // Shard 0 of 2 takes units 0, 2, 4 (8 s), shard 1 units 1, 3 (2 s).
         assert_eq!(stage_on(&times, 2), 8.0);
         assert_eq!(stage_on(&times, 64), 5.0, "more machines than units: the longest unit");
-        let md = critical_path_md(&BTreeMap::from([(Stage::Tree, times.to_vec()), (Stage::Learn, vec![3.0])]));
+        let all = |done: Vec<(usize, f64)>| UnitTimes { of: done.len(), done };
+        let md = critical_path_md(&BTreeMap::from([(Stage::Tree, all(times.clone())), (Stage::Learn, all(vec![(0, 3.0)]))]));
         assert!(md.contains("| learn | 1 | 3.0 | 3.0 | 3.0 | 3.0 | 3.0 |"), "{md}");
         assert!(md.contains("| run (stages in sequence) | | | | 13.0 | 8.0 | 8.0 |"), "{md}");
         assert_eq!(critical_path_md(&BTreeMap::new()), "");
+    }
+
+    #[test]
+    fn a_stage_not_finished_counts_its_finished_units_by_their_own_index() {
+        // Units 1 and 3 of 4 done: on 2 machines both are shard 1's (1 + 3 s).
+        let md = critical_path_md(&BTreeMap::from([(Stage::Jtable, UnitTimes { of: 4, done: vec![(1, 1.0), (3, 3.0)] })]));
+        assert!(md.contains("| jtable | 2 of 4 | 4.0 | 3.0 | 4.0 | 3.0 | 3.0 |"), "{md}");
+        assert_eq!(stage_on(&[(1, 1.0), (3, 3.0)], 2), 4.0);
     }
 }

@@ -64,6 +64,9 @@ fn a_missing_duplicated_foreign_or_cut_unit_is_named() {
     ok(run("tiger", &out, &["--stage", "learn", "--shard", "0/1"]));
     ok(run("tiger", &out, &["--merge", "learn"]));
     ok(run("tiger", &out, &["--stage", "jtable", "--shard", "0/2"]));
+    // `tenon units` counts what is on file: the one learner, half of the six J-table units.
+    let units = ok(tenon(&["units", out.to_str().unwrap()]));
+    assert!(units.contains("| learn | 1 |") && units.contains("| jtable | 3 of 6 |"), "{units}");
     // Shard 1/2 has not run: the merge and the next stage's shards name the first unit it owes.
     for extra in [&["--merge", "jtable"][..], &["--stage", "tree", "--shard", "0/1"]] {
         let (code, _, err) = run("tiger", &out, extra);
@@ -83,12 +86,13 @@ fn a_missing_duplicated_foreign_or_cut_unit_is_named() {
     let unit = out.join("units/jtable/00003.unit");
     let bytes = std::fs::read(&unit).unwrap();
     std::fs::write(&unit, &bytes[..bytes.len() - 3]).unwrap();
-    let (code, _, err) = run("tiger", &out, &["--merge", "jtable"]);
-    assert_eq!(code, 2);
-    assert!(
-        err.contains("units/jtable/00003.unit: at byte") && err.contains("expected the end marker TENONEND (the unit was cut short)"),
-        "{err}"
-    );
+    for (code, _, err) in [run("tiger", &out, &["--merge", "jtable"]), tenon(&["units", out.to_str().unwrap()])] {
+        assert_eq!(code, 2);
+        assert!(
+            err.contains("units/jtable/00003.unit: at byte") && err.contains("expected the end marker TENONEND (the unit was cut short)"),
+            "{err}"
+        );
+    }
     let (code, _, err) = run("tiger", &out, &["--stage", "policy", "--shard", "0/2"]);
     assert_eq!(code, 2);
     assert!(err.contains("--stage policy: expected one of learn, jtable, tree, eval"), "{err}");
@@ -96,4 +100,7 @@ fn a_missing_duplicated_foreign_or_cut_unit_is_named() {
     assert_eq!(code, 2, "a plain run does not overwrite units");
     assert!(err.contains("the work units of an unfinished run"), "{err}");
     let _ = std::fs::remove_dir_all(&out);
+    let (code, _, err) = tenon(&["units", out.to_str().unwrap()]);
+    assert_eq!(code, 2);
+    assert!(err.contains("units: no work units here"), "{err}");
 }
