@@ -24,6 +24,14 @@ pub struct RunMetadata {
 /// Metadata key naming the run a `--reuse` run took its policies and J tables from.
 pub const REUSED_FROM: &str = "reused_from";
 
+/// A boundary closes a chunk (and hands it to the OS) only once this many message bytes were
+/// written since the last flush, or a stage digest was. A chunk per boundary (every episode)
+/// made about 700,000 chunks in a `paper` run, and the mcap writer keeps every chunk's index in
+/// memory until the summary and clones them all there: ≈ 280 MB at the end of the run. The
+/// byte count depends only on what was written, so the file stays a pure function of the run;
+/// a digest is flushed at its boundary, so a partial file still holds every finished stage's.
+pub const FLUSH_BYTES: u64 = 64 * 1024;
+
 pub struct McapRecorder {
     writer: Option<mcap::Writer<BufWriter<File>>>,
     part: PathBuf,
@@ -35,6 +43,9 @@ pub struct McapRecorder {
     clock: u64,
     /// Messages written since the last flush (a boundary with none closes no chunk).
     unflushed: u64,
+    /// Their bytes, and whether a stage digest is among them (see [`FLUSH_BYTES`]).
+    unflushed_bytes: u64,
+    digest_unflushed: bool,
     /// Test hook: after each flush, the number of messages now on disk, one per line.
     trace: Option<File>,
     error: Option<Error>,
@@ -90,6 +101,8 @@ impl McapRecorder {
             counts: BTreeMap::new(),
             clock: 0,
             unflushed: 0,
+            unflushed_bytes: 0,
+            digest_unflushed: false,
             trace: None,
             error: None,
         })
@@ -128,6 +141,8 @@ impl McapRecorder {
         *count += 1;
         self.clock += 1;
         self.unflushed += 1;
+        self.unflushed_bytes += data.len() as u64;
+        self.digest_unflushed |= topic.kind == Kind::Digest;
         self.writer.as_mut().expect("open until finish").write_to_known_channel(&header, data)
     }
 
@@ -167,11 +182,14 @@ impl Recorder for McapRecorder {
         if self.error.is_some() || self.unflushed == 0 {
             return;
         }
+        if self.unflushed_bytes < FLUSH_BYTES && !self.digest_unflushed {
+            return;
+        }
         if let Err(e) = self.writer.as_mut().expect("open until finish").flush() {
             self.error = Some(write_failure(&self.part, e));
             return;
         }
-        self.unflushed = 0;
+        (self.unflushed, self.unflushed_bytes, self.digest_unflushed) = (0, 0, false);
         if let Some(trace) = &mut self.trace {
             use std::io::Write;
             let _ = writeln!(trace, "{}", self.clock);

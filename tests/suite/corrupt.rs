@@ -124,8 +124,13 @@ fn the_cli_names_file_offset_and_expectation_and_exits_2() {
     std::fs::create_dir_all(&dir).unwrap();
     let bytes = original(&dir);
 
+    // Cut inside the last chunk (the run digest and /run/summary): every stage before it, the
+    // trees included, is whole on disk, as it is when a run is killed after its last flush.
+    let chunks = mcap::Summary::read(&bytes).unwrap().expect("a summary").chunk_indexes;
+    let last = chunks.last().expect("chunks");
+    let cut_at = (last.chunk_start_offset + last.chunk_length / 2) as usize;
     let cut = dir.join("cut.mcap");
-    std::fs::write(&cut, &bytes[..bytes.len() * 2 / 3]).unwrap();
+    std::fs::write(&cut, &bytes[..cut_at]).unwrap();
     let (code, _, err) = tenon(&["report", cut.to_str().unwrap()]);
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("cut.mcap: at byte") && err.contains("tenon recover"), "{err}");
