@@ -186,19 +186,21 @@ impl PegInHole {
         TipPose { x: c.x + half * angle.sin(), y: c.y - half * angle.cos(), angle }
     }
 
-    /// One physics step with the wrist wrench for hand pose `hand` moving at `rate`.
-    fn step_once(&self, world: &mut PhysicsWorld, handle: RigidBodyHandle, hand: &TipPose, rate: [f64; 3]) {
-        let peg = self.tip_of(world, handle);
+    /// One physics step with the wrist wrench for hand pose `hand` moving at `rate`, from the
+    /// peg's tip pose `peg` (what [`Self::tip_of`] reads now); returns the tip pose after it, so
+    /// each step's pose is read from the body once (an `atan2` and a `sin`/`cos` per read).
+    fn step_once(&self, world: &mut PhysicsWorld, handle: RigidBodyHandle, peg: &TipPose, hand: &TipPose, rate: [f64; 3]) -> TipPose {
         let grip = peg.along(self.p.peg_length_m);
         let body = &mut world.bodies[handle];
         let (v, w, com) = (body.linvel(), body.angvel(), body.center_of_mass());
         let grip_velocity = Vector2::new(v.x - w * (grip.y - com.y), v.y + w * (grip.x - com.x));
-        let (force, torque) = self.wrist.wrench(hand, rate, &peg, grip_velocity, w);
+        let (force, torque) = self.wrist.wrench(hand, rate, peg, grip_velocity, w);
         body.reset_forces(true);
         body.reset_torques(true);
         body.add_force_at_point(Vector::new(force.x, force.y), Vector::new(grip.x, grip.y), true);
         body.add_torque(torque, true);
         world.step();
+        self.tip_of(world, handle)
     }
 
     /// Whether the peg, tip at `peg`, is clear of the workpiece for every θ (see [`FreeSpace`]).
@@ -206,15 +208,23 @@ impl PegInHole {
         self.free.is_clear(&self.outline_at(peg))
     }
 
-    /// Holds `hand` until the peg is at rest by our rule, or the hold cap; returns (steps,
-    /// capped), and clears `clear` unless the peg stays clear of the workpiece at every step.
-    fn hold(&self, world: &mut PhysicsWorld, handle: RigidBodyHandle, hand: &TipPose, max_steps: u32, clear: &mut bool) -> (u32, bool) {
+    /// Holds `hand` from tip pose `peg` until the peg is at rest by our rule, or the hold cap;
+    /// returns (steps, capped), and clears `clear` unless the peg stays clear of the workpiece at
+    /// every step.
+    fn hold(
+        &self,
+        world: &mut PhysicsWorld,
+        handle: RigidBodyHandle,
+        peg: TipPose,
+        hand: &TipPose,
+        max_steps: u32,
+        clear: &mut bool,
+    ) -> (u32, bool) {
         let dt = self.p.dt_s;
-        let mut previous = self.tip_of(world, handle);
+        let mut previous = peg;
         let mut still = 0;
         for step in 1..=max_steps {
-            self.step_once(world, handle, hand, [0.0; 3]);
-            let now = self.tip_of(world, handle);
+            let now = self.step_once(world, handle, &previous, hand, [0.0; 3]);
             *clear = *clear && self.clear_at(&now);
             let linear = ((now.x - previous.x).powi(2) + (now.y - previous.y).powi(2)).sqrt() / dt;
             let angular = (now.angle - previous.angle).abs() / dt;
@@ -245,8 +255,9 @@ impl PegInHole {
     pub fn hang(&self, theta: f64, hand: [f64; 3]) -> PegState {
         let (mut world, handle) = self.build(theta, &tip(&hand));
         let steps = (self.p.hang_s / self.p.dt_s).round() as u32;
+        let mut peg = self.tip_of(&world, handle);
         for _ in 0..steps {
-            self.step_once(&mut world, handle, &tip(&hand), [0.0; 3]);
+            peg = self.step_once(&mut world, handle, &peg, &tip(&hand), [0.0; 3]);
         }
         self.state_at_rest(&world, handle, hand, steps, false)
     }
@@ -310,14 +321,15 @@ impl PegInHole {
         let mut clear = self.clear_at(&tip(&x.peg));
         let ramp_steps = (self.p.ramp_s / self.p.dt_s).round().max(1.0) as u32;
         let rate = [0, 1, 2].map(|i| (to[i] - from[i]) / (f64::from(ramp_steps) * self.p.dt_s));
+        let mut peg = self.tip_of(&world, handle);
         for k in 1..=ramp_steps {
             let f = f64::from(k) / f64::from(ramp_steps);
             let hand = [0, 1, 2].map(|i| from[i] + (to[i] - from[i]) * f);
-            self.step_once(&mut world, handle, &tip(&hand), rate);
-            clear = clear && self.clear_at(&self.tip_of(&world, handle));
+            peg = self.step_once(&mut world, handle, &peg, &tip(&hand), rate);
+            clear = clear && self.clear_at(&peg);
         }
         let cap = (self.p.hold_cap_s / self.p.dt_s).round() as u32;
-        let (held, capped) = self.hold(&mut world, handle, &tip(&to), cap, &mut clear);
+        let (held, capped) = self.hold(&mut world, handle, peg, &tip(&to), cap, &mut clear);
         self.steps_taken.fetch_add(u64::from(ramp_steps + held), Ordering::Relaxed);
         self.hold_caps.fetch_add(u64::from(capped), Ordering::Relaxed);
         (self.state_at_rest(&world, handle, to, ramp_steps + held, capped), clear)
