@@ -103,12 +103,28 @@ pub trait Model: Describe {
         true
     }
 
+    /// The exact bits of everything `step` reads from `(x, action)`, for a model whose
+    /// transition under one θ is a pure function of them that draws nothing from its stream. An
+    /// episode runs under one θ, so [`simulate`] answers an `(x, action)` it has already taken
+    /// from its own memory: a loop that settles back to the same bits (up, then down to the
+    /// same rest) costs its physics once. `None` (the default): every transition is computed.
+    fn exact_key(&self, _x: &Self::State, _action: u32) -> Option<ExactKey> {
+        None
+    }
+
+    /// Counts a transition that an episode answered from its memory (for [`Model::work`]).
+    fn note_repeat(&self) {}
+
     /// Work done so far by this model instance (zeros for models without physics). For the
     /// timings table only: it observes, it never feeds a result.
     fn work(&self) -> Work {
         Work::default()
     }
 }
+
+/// The bits of a state and an action that determine a noise-free transition under a given θ
+/// (the peg: its pose, the hand's pose and the action).
+pub type ExactKey = [u64; 7];
 
 /// A model's running totals, read before and after each stage.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -117,7 +133,8 @@ pub struct Work {
     pub physics_steps: u64,
     /// Transitions that hit the hold cap instead of coming to rest by the stationarity rule.
     pub hold_caps: u64,
-    /// Transitions answered from memory instead of simulated (peg: free-space transitions).
+    /// Transitions answered from memory instead of simulated (peg: free-space transitions, and
+    /// transitions an episode had already taken).
     pub remembered: u64,
 }
 

@@ -10,7 +10,7 @@
 
 use super::free_space::FreeSpace;
 use super::wrist::{TipPose, Vector2, Wrist};
-use super::{Describe, Model, Outcome, Transition, Work};
+use super::{Describe, ExactKey, Model, Outcome, Transition, Work};
 use crate::grid::StateGrid;
 use crate::rng::Stream;
 use crate::scenario::{Costs, Initial, PegParams, StateGridSpec};
@@ -59,6 +59,8 @@ pub struct PegInHole {
     /// hold cap, for the timings table; integer sums, the same for any order.
     steps_taken: AtomicU64,
     hold_caps: AtomicU64,
+    /// Transitions an episode answered from its own memory ([`Model::exact_key`]).
+    repeats: AtomicU64,
     /// Transitions that never came near the workpiece, by their inputs' bits.
     free: FreeSpace,
 }
@@ -126,6 +128,7 @@ impl PegInHole {
             start: PegState { peg: [0.0; 3], hand: [0.0; 3], wrench: [0.0; 3], physics_steps: 0, hold_capped: false },
             steps_taken: AtomicU64::new(0),
             hold_caps: AtomicU64::new(0),
+            repeats: AtomicU64::new(0),
             free: FreeSpace::new(p.length_unit_m),
         };
         model.start = model.hang(0.0, p.start_hand_m_m_rad);
@@ -436,11 +439,21 @@ impl Model for PegInHole {
         false
     }
 
+    /// `settle` reads the peg's pose and the hand's pose (every other field of the state is
+    /// derived from the world at rest), and `step` draws nothing.
+    fn exact_key(&self, x: &PegState, action: u32) -> Option<ExactKey> {
+        Some(FreeSpace::key(x, action))
+    }
+
+    fn note_repeat(&self) {
+        self.repeats.fetch_add(1, Ordering::Relaxed);
+    }
+
     fn work(&self) -> Work {
         Work {
             physics_steps: self.steps_taken.load(Ordering::Relaxed),
             hold_caps: self.hold_caps.load(Ordering::Relaxed),
-            remembered: self.free.hits(),
+            remembered: self.free.hits() + self.repeats.load(Ordering::Relaxed),
         }
     }
 }

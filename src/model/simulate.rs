@@ -4,7 +4,7 @@
 //! transition. Learning, J tables, rollouts, evaluation and drawings all run episodes through
 //! [`simulate`] and differ only in their [`Driver`].
 
-use super::{Model, Outcome, Transition, observe};
+use super::{ExactKey, Model, Outcome, Transition, observe};
 use crate::rng::Stream;
 
 /// One step of an episode, as the loop shows it to its driver.
@@ -43,10 +43,11 @@ pub struct Ending {
 pub fn simulate<M: Model>(model: &M, theta: f64, start: M::State, step_cap: u32, rng: &mut Stream, driver: &mut impl Driver<M>) -> Ending {
     let mut x = start;
     let mut cost = 0.0;
+    let mut taken = Taken::default();
     for t in 0..step_cap {
         let s = model.discretize(&x);
         let action = driver.act(model, s, &x, rng);
-        let transition = model.step(theta, &x, action, rng);
+        let transition = taken.transition(model, theta, &x, action, rng);
         let outcome = observe(model, &transition);
         cost += transition.cost;
         driver.after(&Step { t, s, action, transition: &transition, outcome });
@@ -56,6 +57,35 @@ pub fn simulate<M: Model>(model: &M, theta: f64, start: M::State, step_cap: u32,
         x = transition.next;
     }
     Ending { cost, steps: step_cap, outcome: Outcome::Running }
+}
+
+/// The transitions an episode has taken, by [`Model::exact_key`]. All of them ran under the
+/// episode's θ, so a repeated key is answered with the same bits the model would compute: the
+/// driver, the stream and the log see exactly what they would have seen. An episode takes at most
+/// its step cap of transitions, so a linear search over them is cheaper than one physics step.
+struct Taken<S> {
+    transitions: Vec<(ExactKey, Transition<S>)>,
+}
+
+impl<S> Default for Taken<S> {
+    fn default() -> Self {
+        Taken { transitions: Vec::new() }
+    }
+}
+
+impl<S: Clone> Taken<S> {
+    fn transition<M: Model<State = S>>(&mut self, model: &M, theta: f64, x: &S, action: u32, rng: &mut Stream) -> Transition<S> {
+        let Some(key) = model.exact_key(x, action) else {
+            return model.step(theta, x, action, rng);
+        };
+        if let Some((_, seen)) = self.transitions.iter().find(|(k, _)| *k == key) {
+            model.note_repeat();
+            return seen.clone();
+        }
+        let fresh = model.step(theta, x, action, rng);
+        self.transitions.push((key, fresh.clone()));
+        fresh
+    }
 }
 
 impl<S: serde::Serialize> Step<'_, S> {

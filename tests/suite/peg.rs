@@ -1,8 +1,8 @@
 //! Calibration acceptance of the peg-in-hole model (issue 3), at the scenario's settings.
 
 use super::common::scenario;
-use tenon::model::peg_in_hole::{DOWN, force_feedback};
-use tenon::model::{Describe, Model, Outcome, PegInHole, PegState};
+use tenon::model::peg_in_hole::{DOWN, UP, force_feedback};
+use tenon::model::{Describe, Driver, Model, Outcome, PegInHole, PegState, Step, simulate};
 use tenon::rng::Stream;
 use tenon::scenario::{Initial, ModelSpec};
 
@@ -161,6 +161,63 @@ fn transitions_clear_of_the_workpiece_are_the_same_bits_for_every_theta_and_reme
     assert_eq!(fresh_model.work().remembered, 1);
     assert_eq!(bits(&second), bits(&m.settle_fresh(-0.0015, &one[0], 0).0));
     assert_eq!(bits(&first), bits(&second));
+}
+
+/// Plays a fixed cycle of actions and keeps every state it reaches.
+struct Cycle {
+    actions: Vec<u32>,
+    states: Vec<PegState>,
+}
+
+impl Driver<PegInHole> for Cycle {
+    fn act(&mut self, _m: &PegInHole, _s: u32, _x: &PegState, _rng: &mut Stream) -> u32 {
+        self.actions[self.states.len() % self.actions.len()]
+    }
+    fn after(&mut self, step: &Step<'_, PegState>) {
+        self.states.push(step.transition.next.clone());
+    }
+}
+
+/// An episode answers a transition it has already taken from its own memory (`simulate`'s
+/// exact-key memo): the states it reports are fresh physics, bit for bit, and a loop in contact
+/// really comes back to the same bits, so the memo is used (not vacuous). Checked over a θ grid
+/// with down–up and down–left–right–up loops on the workpiece.
+#[test]
+fn an_episode_answers_a_repeated_transition_with_the_fresh_bits() {
+    let m = model();
+    let mut repeats = 0;
+    for theta in theta_grid().into_iter().step_by(4) {
+        for actions in [vec![DOWN, UP], vec![DOWN, DOWN, UP], vec![DOWN, 2, 3, UP]] {
+            let before = m.work().remembered;
+            let mut cycle = Cycle { actions: actions.clone(), states: Vec::new() };
+            let mut rng = Stream::derive(0, "test", "cycle", 0);
+            let ending = simulate(&m, theta, s0(&m), 24, &mut rng, &mut cycle);
+            let remembered_here = m.work().remembered - before;
+            let mut x = s0(&m);
+            let mut taken = Vec::new();
+            for (t, remembered) in cycle.states.iter().enumerate() {
+                let action = actions[t % actions.len()];
+                let key = (bits(&x)[..6].to_vec(), action);
+                if !taken.contains(&key) {
+                    taken.push(key);
+                }
+                let fresh = m.settle_fresh(theta, &x, action).0;
+                assert_eq!(
+                    (bits(remembered), remembered.physics_steps, remembered.hold_capped),
+                    (bits(&fresh), fresh.physics_steps, fresh.hold_capped),
+                    "θ = {theta}, actions {actions:?}, step {t}"
+                );
+                x = fresh;
+            }
+            assert_eq!(ending.steps as usize, cycle.states.len());
+            // Each transition that repeats an earlier (pose, hand, action) came from memory.
+            let repeated_here = (cycle.states.len() - taken.len()) as u64;
+            assert!(remembered_here >= repeated_here, "θ = {theta}, actions {actions:?}");
+            repeats += repeated_here;
+        }
+    }
+    eprintln!("{repeats} transitions repeated an earlier one of their episode, bit for bit");
+    assert!(repeats > 100, "loops on the workpiece come back to the same bits: {repeats} repeats");
 }
 
 const PINNED_WALK_DIGEST: &str = "59d2b4139ce18abfceb3a45741e2544a9634203e1b001990af1609c94559cc57";
