@@ -13,6 +13,7 @@
 //! The memo changes no result: a hit returns exactly what the physics would have computed, so
 //! which thread filled an entry first, and which entries a full memo turned away, do not matter.
 
+use super::ExactKey;
 use super::peg_in_hole::PegState;
 use std::collections::BTreeMap;
 use std::sync::RwLock;
@@ -22,16 +23,13 @@ use std::sync::atomic::{AtomicU64, Ordering};
 /// as usual.
 const CAPACITY: usize = 1 << 17;
 
-/// The exact bits of (peg pose, hand pose, action): all a transition reads from its state.
-type Key = [u64; 7];
-
 pub struct FreeSpace {
     /// Clearance above y = 0 (metres) that keeps every broad-phase AABB of the peg apart from
     /// every workpiece AABB: each is loosened by half the prediction distance and kept inside a
     /// change-detection box of at most 0.25 length units, so 2 × 0.25 + 0.02 length units, and
     /// some room for one step's motion.
     margin: f64,
-    entries: RwLock<BTreeMap<Key, PegState>>,
+    entries: RwLock<BTreeMap<ExactKey, PegState>>,
     hits: AtomicU64,
 }
 
@@ -45,14 +43,15 @@ impl FreeSpace {
         corners.iter().all(|[_, y]| *y > self.margin)
     }
 
-    pub fn key(x: &PegState, action: u32) -> Key {
+    /// The exact bits of (peg pose, hand pose, action): all a transition reads from its state.
+    pub fn key(x: &PegState, action: u32) -> ExactKey {
         let [a, b, c] = x.peg.map(f64::to_bits);
         let [d, e, f] = x.hand.map(f64::to_bits);
         [a, b, c, d, e, f, u64::from(action)]
     }
 
     /// The remembered result of a free transition, if there is one.
-    pub fn get(&self, key: &Key) -> Option<PegState> {
+    pub fn get(&self, key: &ExactKey) -> Option<PegState> {
         let found = self.entries.read().expect("the memo lock is never poisoned").get(key).cloned();
         if found.is_some() {
             self.hits.fetch_add(1, Ordering::Relaxed);
@@ -61,7 +60,7 @@ impl FreeSpace {
     }
 
     /// Remembers the result of a transition that stayed clear throughout.
-    pub fn insert(&self, key: Key, next: &PegState) {
+    pub fn insert(&self, key: ExactKey, next: &PegState) {
         let mut entries = self.entries.write().expect("the memo lock is never poisoned");
         if entries.len() < CAPACITY {
             entries.entry(key).or_insert_with(|| next.clone());

@@ -212,8 +212,8 @@ impl PegInHole {
     }
 
     /// Holds `hand` from tip pose `peg` until the peg is at rest by our rule, or the hold cap;
-    /// returns (steps, capped), and clears `clear` unless the peg stays clear of the workpiece at
-    /// every step.
+    /// returns (tip pose at the end, steps, capped), and clears `clear` unless the peg stays clear
+    /// of the workpiece at every step.
     fn hold(
         &self,
         world: &mut PhysicsWorld,
@@ -222,7 +222,7 @@ impl PegInHole {
         hand: &TipPose,
         max_steps: u32,
         clear: &mut bool,
-    ) -> (u32, bool) {
+    ) -> (TipPose, u32, bool) {
         let dt = self.p.dt_s;
         let mut previous = peg;
         let mut still = 0;
@@ -234,21 +234,14 @@ impl PegInHole {
             still = if linear < self.p.rest_linear_m_per_s && angular < self.p.rest_angular_rad_per_s { still + 1 } else { 0 };
             previous = now;
             if still >= self.p.rest_steps {
-                return (step, false);
+                return (previous, step, false);
             }
         }
-        (max_steps, true)
+        (previous, max_steps, true)
     }
 
-    fn state_at_rest(
-        &self,
-        world: &PhysicsWorld,
-        handle: RigidBodyHandle,
-        hand: [f64; 3],
-        physics_steps: u32,
-        hold_capped: bool,
-    ) -> PegState {
-        let peg = self.tip_of(world, handle);
+    /// The state with the peg's tip at `peg` (the last step's pose) under the hand at `hand`.
+    fn state_at_rest(&self, peg: TipPose, hand: [f64; 3], physics_steps: u32, hold_capped: bool) -> PegState {
         let weight = Vector2::new(0.0, -self.p.peg_mass_kg * self.p.gravity_m_per_s2);
         let wrench = self.wrist.contact_wrench(&tip(&hand), &peg, weight);
         PegState { peg: [peg.x, peg.y, peg.angle], hand, wrench, physics_steps, hold_capped }
@@ -262,7 +255,7 @@ impl PegInHole {
         for _ in 0..steps {
             peg = self.step_once(&mut world, handle, &peg, &tip(&hand), [0.0; 3]);
         }
-        self.state_at_rest(&world, handle, hand, steps, false)
+        self.state_at_rest(peg, hand, steps, false)
     }
 
     /// GOAL, OUTSIDE or still running, for a state at rest (the goal check comes first).
@@ -332,10 +325,10 @@ impl PegInHole {
             clear = clear && self.clear_at(&peg);
         }
         let cap = (self.p.hold_cap_s / self.p.dt_s).round() as u32;
-        let (held, capped) = self.hold(&mut world, handle, peg, &tip(&to), cap, &mut clear);
+        let (peg, held, capped) = self.hold(&mut world, handle, peg, &tip(&to), cap, &mut clear);
         self.steps_taken.fetch_add(u64::from(ramp_steps + held), Ordering::Relaxed);
         self.hold_caps.fetch_add(u64::from(capped), Ordering::Relaxed);
-        (self.state_at_rest(&world, handle, to, ramp_steps + held, capped), clear)
+        (self.state_at_rest(peg, to, ramp_steps + held, capped), clear)
     }
 }
 

@@ -43,7 +43,7 @@ pub struct Ending {
 pub fn simulate<M: Model>(model: &M, theta: f64, start: M::State, step_cap: u32, rng: &mut Stream, driver: &mut impl Driver<M>) -> Ending {
     let mut x = start;
     let mut cost = 0.0;
-    let mut taken = Taken::default();
+    let mut taken = Taken { transitions: Vec::new() };
     for t in 0..step_cap {
         let s = model.discretize(&x);
         let action = driver.act(model, s, &x, rng);
@@ -65,12 +65,6 @@ pub fn simulate<M: Model>(model: &M, theta: f64, start: M::State, step_cap: u32,
 /// its step cap of transitions, so a linear search over them is cheaper than one physics step.
 struct Taken<S> {
     transitions: Vec<(ExactKey, Transition<S>)>,
-}
-
-impl<S> Default for Taken<S> {
-    fn default() -> Self {
-        Taken { transitions: Vec::new() }
-    }
 }
 
 impl<S: Clone> Taken<S> {

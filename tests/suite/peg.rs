@@ -197,7 +197,7 @@ fn an_episode_answers_a_repeated_transition_with_the_fresh_bits() {
             let mut taken = Vec::new();
             for (t, remembered) in cycle.states.iter().enumerate() {
                 let action = actions[t % actions.len()];
-                let key = (bits(&x)[..6].to_vec(), action);
+                let key = m.exact_key(&x, action);
                 if !taken.contains(&key) {
                     taken.push(key);
                 }
