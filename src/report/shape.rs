@@ -32,8 +32,8 @@ fn verdict(holds: bool) -> &'static str {
     if holds { "**holds**" } else { "**fails**" }
 }
 
-/// The five targets as a markdown list with the numbers behind each verdict, or `None` if the
-/// rows they need are not all in the table.
+/// The targets (§2.14's six and the paper's steps claim) as a markdown list with the numbers
+/// behind each verdict, or `None` if the rows they need are not all in the table.
 pub fn shape_targets(rows: &[TableRow]) -> Option<String> {
     let find = |name: &str| rows.iter().find(|r| r.name == name).map(|r| &r.tally);
     let success = |t: &Tally| t.percent(t.success);
@@ -52,10 +52,12 @@ pub fn shape_targets(rows: &[TableRow]) -> Option<String> {
         "2. π^r_b0 clearly above π^n (≥ 10 points) and below 95 %: {} ({pr:.2} % vs {pn:.2} %)",
         verdict(pr >= pn + 10.0 && pr < 95.0)
     );
-    let rising = p1[0] >= pr && p1[1] >= p1[0] && p1[2] >= p1[1];
+    // The order: π^p_4(M1) ≥ π^p_3(M1) ≥ π^p_2(M1) > π^r_b0. A tree that hands over blind
+    // at once plays π^r_b0's row exactly, and that is not a tree earning its keep.
+    let rising = p1[0] > pr && p1[1] >= p1[0] && p1[2] >= p1[1];
     let _ = writeln!(
         md,
-        "3. π^p_D(M1) ≥ π^r_b0 and non-decreasing in D = 2, 3, 4: {} ({pr:.2} → {:.2}, {:.2}, {:.2} %; mean steps {}, paper ≈ 14)",
+        "3. π^p_D(M1) above π^r_b0 and non-decreasing in D = 2, 3, 4: {} ({pr:.2} → {:.2}, {:.2}, {:.2} %; mean steps {}, paper ≈ 14)",
         verdict(rising),
         p1[0],
         p1[1],
@@ -89,8 +91,22 @@ pub fn shape_targets(rows: &[TableRow]) -> Option<String> {
         success(best.1),
         best.1.mean_steps_success
     );
+    // The paper's second claim: the trees are faster, not only surer (14.1 against 18.7 steps).
+    let (steps_m2, steps_robust) = (m2.mean_steps_success, robust.mean_steps_success);
+    let _ = writeln!(
+        md,
+        "7. π^p_4(M2) at least {FASTER_BY:.0} mean steps below π^r_b0 (paper: {:.1} against {:.1}): {} ({steps_m2:.2} against {steps_robust:.2} steps)",
+        PAPER_BEST.1,
+        PAPER_ROBUST_STEPS,
+        verdict(m2.success > 0 && robust.success > 0 && steps_m2 <= steps_robust - FASTER_BY)
+    );
     Some(md)
 }
+
+/// How many mean steps π^p_4(M2) must save against π^r_b0 (the reading of the paper's
+/// 18.7 → 14.1), and π^r_b0's steps in the paper.
+const FASTER_BY: f64 = 3.0;
+const PAPER_ROBUST_STEPS: f64 = 18.7;
 
 #[cfg(test)]
 mod tests {
@@ -132,10 +148,27 @@ mod tests {
         ];
         let md = shape_targets(&rows).unwrap();
         let lines: Vec<&str> = md.lines().filter(|l| l.starts_with(char::is_numeric)).collect();
-        assert_eq!(lines.len(), 6, "{md}");
+        assert_eq!(lines.len(), 7, "{md}");
         assert!(lines[..5].iter().all(|l| l.contains("**holds**")), "{md}");
         assert!(lines[4].contains("(48.00 vs 90.00 %; 16.0 steps vs 25.0 steps)"), "{md}");
         assert!(lines[5].contains("**fails**") && lines[5].contains("p4-M2 97.00 %, 14.00 steps"), "{md}");
+        // robust: (25·40 + 18·50)/90 = 21.11 steps; p4-M2 14.00, 7.11 fewer.
+        assert!(lines[6].contains("**holds** (14.00 against 21.11 steps)"), "{md}");
+
+        // π^p_2(M1) equal to π^r_b0 (a blind handover at the root plays its row): target 3 fails.
+        let mut blind = rows.clone();
+        blind[2] = row("p2-M1", tally(40, 50, 25.0, 18.0));
+        let md = shape_targets(&blind).unwrap();
+        assert!(
+            md.contains("3. π^p_D(M1) above π^r_b0 and non-decreasing in D = 2, 3, 4: **fails** (90.00 → 90.00, 94.00, 95.00 %"),
+            "{md}"
+        );
+
+        // π^p_4(M2) surer but only 2.11 steps faster than π^r_b0: target 7 fails.
+        let mut slow = rows.clone();
+        slow[5] = row("p4-M2", tally(47, 50, 19.0, 19.0));
+        let md = shape_targets(&slow).unwrap();
+        assert!(md.contains("**fails** (19.00 against 21.11 steps)"), "{md}");
 
         // π^p_4(M2) above π^p_4(M1) overall but not on [−2, −1]: target 4 fails.
         let mut worse_left = rows.clone();

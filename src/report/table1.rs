@@ -161,7 +161,41 @@ pub fn success_by_cell(scenario: &Scenario, rows: &[TableRow]) -> String {
         }
         md.push('\n');
     }
+    let tallies: BTreeMap<&str, &Tally> = rows.iter().map(|r| (r.name.as_str(), &r.tally)).collect();
+    for (set, members) in &scenario.policy_sets {
+        let Some(tallies) = members.iter().map(|m| tallies.get(m.as_str()).copied()).collect::<Option<Vec<&Tally>>>() else { continue };
+        if let Some((success, steps)) = informed_member(&tallies) {
+            let _ = writeln!(
+                md,
+                "{set} with θ known to an evaluation bin (in each, the member with the most successes, then the fewest steps): {success:.2} % at {steps:.2} mean steps"
+            );
+        }
+    }
     md
+}
+
+/// (success %, mean steps of the successes) of a controller that knows θ's evaluation bin and
+/// follows the member that succeeds most often there (the fewest mean steps on ties). A tree
+/// over the set that hands over after reading θ does about this well: its steps say how much
+/// faster than π^r_b0 a tree over the set can be (issue 10's "3 steps below"). `None` unless
+/// every member's tally has the same bins (rows share each episode's θ).
+fn informed_member(members: &[&Tally]) -> Option<(f64, f64)> {
+    let first = members.first()?;
+    let same_bins =
+        members.iter().all(|t| t.bins.len() == first.bins.len() && t.bins.iter().zip(&first.bins).all(|(a, b)| a.episodes == b.episodes));
+    if !same_bins {
+        return None;
+    }
+    let (mut episodes, mut success, mut steps) = (0u32, 0u32, 0.0);
+    for b in 0..first.bins.len() {
+        let best = members.iter().map(|t| &t.bins[b]).reduce(|x, y| {
+            if y.success > x.success || (y.success == x.success && y.mean_steps_success < x.mean_steps_success) { y } else { x }
+        })?;
+        episodes += best.episodes;
+        success += best.success;
+        steps += best.mean_steps_success * f64::from(best.success);
+    }
+    (episodes > 0 && success > 0).then(|| (100.0 * f64::from(success) / f64::from(episodes), steps / f64::from(success)))
 }
 
 /// Wall and CPU time, CPU use (CPU s / (wall s × threads)), transitions, transitions/s,
@@ -232,5 +266,36 @@ mod tests {
         assert!(md.contains("M1's best member: first cell robust-mirror 100.0 %, last cell robust 100.0 %\n"), "{md}");
         assert!(md.contains("F's best member: first cell not evaluated, last cell not evaluated (not evaluated: feel, down)"), "{md}");
         assert!(md.contains("(not evaluated: robust-left, robust-left-mirror)"), "{md}");
+        // Knowing the bin, M1 follows the mirror below −1.7 mm and robust above +1.7 mm.
+        assert!(md.contains("M1 with θ known to an evaluation bin (in each, the member with the most successes, then the fewest steps): 100.00 % at 0.00 mean steps\n"), "{md}");
+        assert!(!md.contains("M2 with θ known"), "M2's left members are not evaluated: {md}");
+    }
+
+    #[test]
+    fn the_informed_member_takes_the_most_successes_then_the_fewest_steps_per_bin() {
+        let tally = |bins: [(u32, f64); 2]| {
+            let bins: Vec<BinTally> = bins
+                .iter()
+                .zip([(-1.0, 0.0), (0.0, 1.0)])
+                .map(|(&(success, steps), (low, high))| BinTally {
+                    low,
+                    high,
+                    episodes: 10,
+                    success,
+                    mean_steps_success: steps,
+                    mean_cost: 0.0,
+                })
+                .collect();
+            Tally { episodes: 20, success: 0, outside: 0, over: 0, mean_steps_success: 0.0, mean_cost: 0.0, cost_se: 0.0, bins }
+        };
+        let a = tally([(10, 20.0), (5, 10.0)]);
+        let b = tally([(10, 16.0), (8, 30.0)]);
+        // Bin 0: a tie at 10 successes goes to b's 16 steps; bin 1: b's 8 successes at 30 steps.
+        // 18 of 20 = 90 %, (10·16 + 8·30)/18 = 400/18 steps.
+        assert_eq!(informed_member(&[&a, &b]), Some((90.0, 400.0 / 18.0)));
+        assert_eq!(informed_member(&[&b, &a]), Some((90.0, 400.0 / 18.0)));
+        let mut other = b.clone();
+        other.bins[1].episodes = 9;
+        assert_eq!(informed_member(&[&a, &other]), None, "rows that did not share θ");
     }
 }
