@@ -249,5 +249,61 @@ pub fn assemble_jtable<M: Model>(input: &JTableInput<'_, M>, rows: Vec<CellRow>)
         table.visits.extend(visits);
         table.transitions += transitions;
     }
+    if input.spec.borrow_adjacent {
+        table.value = borrowed_from_adjacent_cells(&table);
+    }
     table
+}
+
+/// The table's values with every unvisited entry replaced by the visit-weighted mean of the
+/// same state's entries in the cells next to it (cell − 1 and cell + 1), where either has visits.
+/// Reads only the table as estimated, so the result does not depend on the order of cells.
+fn borrowed_from_adjacent_cells(table: &JTable) -> Vec<f64> {
+    let (cells, states) = (table.cells as usize, table.states as usize);
+    let mut value = table.value.clone();
+    for cell in 0..cells {
+        let neighbours = [cell.checked_sub(1), (cell + 1 < cells).then_some(cell + 1)];
+        for s in 0..states {
+            if table.visits[cell * states + s] > 0 {
+                continue;
+            }
+            let (mut sum, mut n) = (0.0, 0u64);
+            for j in neighbours.into_iter().flatten() {
+                let visits = table.visits[j * states + s];
+                if visits > 0 {
+                    sum += f64::from(visits) * table.value[j * states + s];
+                    n += u64::from(visits);
+                }
+            }
+            if n > 0 {
+                value[cell * states + s] = sum / n as f64;
+            }
+        }
+    }
+    value
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_unvisited_entry_borrows_the_visit_weighted_mean_of_its_adjacent_cells() {
+        // 4 cells × 2 states, row-major [cell][state]; F = 1e5 marks a fallback value.
+        const F: f64 = 1e5;
+        let table = JTable {
+            policy: "p".into(),
+            cells: 4,
+            states: 2,
+            value: vec![10.0, F, F, 30.0, 20.0, F, F, F],
+            visits: vec![3, 0, 0, 1, 1, 0, 0, 0],
+            fallback: F,
+            transitions: 0,
+        };
+        // s0: cell 1 from cells 0 (3 × 10) and 2 (1 × 20): 50/4 = 12.5; cell 3 from cell 2 alone.
+        // s1: cells 0 and 2 from cell 1 (30); cell 3's neighbour, cell 2, has no visits: F stays.
+        // Visited entries keep their values, and cell 2's s1 borrows from cell 1's own visits
+        // only, not from what cell 0 borrowed.
+        assert_eq!(borrowed_from_adjacent_cells(&table), vec![10.0, 30.0, 12.5, 30.0, 20.0, 30.0, 20.0, F]);
+    }
 }

@@ -165,8 +165,10 @@ pub fn tree_stage<M: Model>(cx: &StageContext<'_, M>, out: &mut RunOutput, rec: 
     let Some(grown) = grown else { return Ok(None) };
     let ids: Vec<_> = trees.iter().map(|(id, _)| *id).collect();
     let mut transitions = 0;
-    for (id, (tree, n)) in ids.into_iter().zip(grown) {
+    for (id, (mut tree, n)) in ids.into_iter().zip(grown) {
         transitions += n;
+        // A unit read back from file carries no pooled prior weight (see `Tree::dirichlet_pooled`).
+        tree.dirichlet_pooled = out.names.tree_of(id).spec.dirichlet_pooled;
         let stage = format!("tree/{}", out.names.tree_of(id).name);
         note_digest(rec, out, &stage, codec::digest(&tree));
         out.trees.insert(id, tree);

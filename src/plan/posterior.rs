@@ -1,7 +1,9 @@
 //! Pr(θ_i | h, v) from the search's own outcome counts, and the leaf rule that picks the best
 //! stationary policy under it.
 //!
-//! likelihood(o | i, h, u) = (e + v[i][h][u][o]) / (K·e + Σ_j v[i][h][u][j])
+//! likelihood(o | i, h, u) = (e + v[i][h][u][o]) / (K·e + Σ_j v[i][h][u][j]), or with the pooled
+//! prior α > 0: (v[i][h][u][o] + α·p̄(o)) / (Σ_j v[i][h][u][j] + α), p̄(o) the outcome's frequency
+//! at (h, u) over all cells (with e per outcome)
 //! Pr(θ_i | h_t, v) ∝ b0(i) · Π_{t'<t} likelihood(s_{t'+1} | i, h_{t'}, u_{t'})
 
 use super::tree::{Action, NodeId, Obs, ROOT, Tree};
@@ -11,27 +13,34 @@ use crate::scenario::Condition;
 /// The Dirichlet posterior-mean likelihood of `outcome` after (node, action), per cell, times
 /// `belief` in place (unnormalised).
 fn multiply_likelihood(tree: &Tree, node: NodeId, action: Action, outcome: Obs, belief: &mut [f64]) {
-    let e = tree.dirichlet_e;
-    let ke = f64::from(tree.outcomes) * e;
     let cells = tree.cells as usize;
-    match tree.condition {
+    // (arrivals at the outcome, total) per cell.
+    let counts: Vec<(u32, u32)> = match tree.condition {
         Condition::History => {
             let edge = tree.edge(node, action);
             let child = tree.child(node, action, outcome);
-            for (i, b) in belief.iter_mut().enumerate() {
-                let total = tree.edge_total[edge * cells + i];
-                let v = child.map_or(0, |c| tree.arrivals[c.index() * cells + i]);
-                *b *= (e + f64::from(v)) / (ke + f64::from(total));
-            }
+            (0..cells).map(|i| (child.map_or(0, |c| tree.arrivals[c.index() * cells + i]), tree.edge_total[edge * cells + i])).collect()
         }
         Condition::State => {
-            let key = (tree.outcome[node.index()], action);
-            let pooled = tree.pooled.get(&key);
-            for (i, b) in belief.iter_mut().enumerate() {
-                let total = pooled.map_or(0, |p| p.total[i]);
-                let v = pooled.and_then(|p| p.by_outcome.get(&outcome)).map_or(0, |c| c[i]);
-                *b *= (e + f64::from(v)) / (ke + f64::from(total));
-            }
+            let pooled = tree.pooled.get(&(tree.outcome[node.index()], action));
+            (0..cells)
+                .map(|i| (pooled.and_then(|p| p.by_outcome.get(&outcome)).map_or(0, |c| c[i]), pooled.map_or(0, |p| p.total[i])))
+                .collect()
+        }
+    };
+    let e = tree.dirichlet_e;
+    let ke = f64::from(tree.outcomes) * e;
+    let alpha = tree.dirichlet_pooled;
+    if alpha > 0.0 {
+        // The outcome's frequency pooled over cells, summed in cell order.
+        let (v_all, total_all) = counts.iter().fold((0u64, 0u64), |(v, t), &(vi, ti)| (v + u64::from(vi), t + u64::from(ti)));
+        let pooled = (e + v_all as f64) / (ke + total_all as f64);
+        for (b, &(v, total)) in belief.iter_mut().zip(&counts) {
+            *b *= (f64::from(v) + alpha * pooled) / (f64::from(total) + alpha);
+        }
+    } else {
+        for (b, &(v, total)) in belief.iter_mut().zip(&counts) {
+            *b *= (e + f64::from(v)) / (ke + f64::from(total));
         }
     }
 }
@@ -173,6 +182,21 @@ mod tests {
         close(&posterior(&t, &PRIOR, n3), &[8.0 / 9.0, 1.0 / 9.0]);
         // n4: (s0, u0) outcome 1 once more: ∝ [1/4·1/2, 1/32·1/8] = [1/8, 1/256] → [32/33, 1/33].
         close(&posterior(&t, &PRIOR, n4), &[32.0 / 33.0, 1.0 / 33.0]);
+    }
+
+    #[test]
+    fn the_pooled_prior_reads_a_cell_the_edge_never_saw_as_the_pooled_frequency() {
+        let (mut t, [n1, _, n3, _]) = fixture(Condition::History);
+        t.dirichlet_pooled = 2.0;
+        // n1: (root, u0) totals [4, 4], arrivals [2, 0]; pooled p̄ = (e + 2)/(K·e + 8) = 3/12 = 1/4.
+        // l = [(2 + 2·1/4)/(4 + 2), (0 + 2·1/4)/(4 + 2)] = [5/12, 1/12] → [5/6, 1/6].
+        close(&posterior(&t, &PRIOR, n1), &[5.0 / 6.0, 1.0 / 6.0]);
+        // n3: (n1, u1) totals [2, 0], arrivals [2, 0]; p̄ = (1 + 2)/(4 + 2) = 1/2. Cell 1 never took
+        // the edge and reads p̄: l = [(2 + 1)/(2 + 2), (0 + 1)/(0 + 2)] = [3/4, 1/2] (the scalar
+        // prior reads it as 1/4, evidence against it). ∝ [5/6·3/4, 1/6·1/2] = [15/24, 2/24] → [15/17, 2/17].
+        close(&posterior(&t, &PRIOR, n3), &[15.0 / 17.0, 2.0 / 17.0]);
+        // An edge never tried: p̄ = e/(K·e) = 1/4 = l for both cells, so the belief is unchanged.
+        assert_eq!(extend(&t, &[0.75, 0.25], n1, u(0), o(3)), [0.75, 0.25]);
     }
 
     #[test]

@@ -202,6 +202,7 @@ pub fn search<M: Model>(input: &SearchInput<'_, M>, rec: &mut impl Recorder) -> 
         spec.condition,
         Obs(root_state),
     );
+    tree.dirichlet_pooled = spec.dirichlet_pooled;
     let topic = Topic::simulation(input.name);
     let mut transitions = 0u64;
     let mut pending = Pending::default();
@@ -410,6 +411,7 @@ mod tests {
             simulations,
             uct_c,
             dirichlet_e: 1.0,
+            dirichlet_pooled: 0.0,
             condition: Condition::History,
             leaf: LeafSpec::Bayes,
             batch: 1,

@@ -55,6 +55,11 @@ pub struct Tree {
     /// K: distinct discrete outcomes (states + GOAL + OUTSIDE).
     pub outcomes: u32,
     pub dirichlet_e: f64,
+    /// α of the pooled prior (`TreeSpec::dirichlet_pooled`); 0 is the scalar prior e. Not part
+    /// of the tree's bytes (the scenario digest holds it), so trees without it hash as before;
+    /// whoever rebuilds a tree from bytes or records sets it from the tree's spec.
+    #[serde(skip)]
+    pub dirichlet_pooled: f64,
     pub condition: Condition,
     // Per node.
     pub parent: Vec<NodeId>,
@@ -84,6 +89,7 @@ impl Tree {
             depth_limit,
             outcomes: states + 2,
             dirichlet_e,
+            dirichlet_pooled: 0.0,
             condition,
             parent: Vec::new(),
             action: Vec::new(),

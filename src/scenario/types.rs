@@ -247,6 +247,19 @@ pub struct JTableSpec {
     /// before.
     #[serde(default, skip_serializing_if = "is_zero_f64")]
     pub fallback_visits: f64,
+    /// An entry its own cell's J episodes never visited takes the visit-weighted mean of the
+    /// adjacent θ cells' entries for the same state when they have visits; the fallback only
+    /// when neither has. The leaf rule weighs every cell by the posterior, and a cell of small
+    /// posterior whose episodes rarely reach a state near the hole would otherwise add its
+    /// posterior × 1e5 to a handover J predicts right for the other cells (issue 10, step 3).
+    /// false, the default, is left out of the canonical form, so scenarios without the key hash
+    /// as before.
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub borrow_adjacent: bool,
+}
+
+fn is_false(b: &bool) -> bool {
+    !*b
 }
 
 fn is_zero(n: &u32) -> bool {
@@ -285,6 +298,15 @@ pub struct TreeSpec {
     pub uct_c: f64,
     /// Dirichlet prior weight e per discrete outcome (> 0).
     pub dirichlet_e: f64,
+    /// α > 0: each θ cell's outcome likelihood at an edge has the prior α·p̄ (the vector
+    /// hyperparameter the paper names), p̄ the edge's outcome frequencies pooled over all cells
+    /// (with e per outcome): likelihood_i(o) = (v_i(o) + α·p̄(o)) / (n_i + α). A cell the edge
+    /// never saw then reads p̄, which says nothing about it, where the scalar e reads it as
+    /// 1/K — evidence against it — and makes a node's first visit a point mass on the sampled
+    /// cell (issue 10, finding 7). 0, the default, is the scalar prior; it is left out of the
+    /// canonical form, so scenarios without the key hash as before.
+    #[serde(default, skip_serializing_if = "is_zero_f64")]
+    pub dirichlet_pooled: f64,
     pub condition: Condition,
     pub leaf: LeafSpec,
     /// Simulations that choose their paths one after another (each steering away from the

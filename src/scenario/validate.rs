@@ -243,6 +243,13 @@ pub fn validate(s: &Scenario) -> Check {
         if !(t.dirichlet_e.is_finite() && t.dirichlet_e > 0.0) {
             return Err(Invalid::at(&format!("{p}.dirichlet_e"), "a positive Dirichlet weight", t.dirichlet_e.to_string()));
         }
+        if !(t.dirichlet_pooled.is_finite() && t.dirichlet_pooled >= 0.0) {
+            return Err(Invalid::at(
+                &format!("{p}.dirichlet_pooled"),
+                "a pooled prior weight ≥ 0 (0: off)",
+                t.dirichlet_pooled.to_string(),
+            ));
+        }
         if let LeafSpec::Rollout { policy, step_cap } = &t.leaf {
             known(&format!("{p}.leaf.policy"), policy, "policy", &policies)?;
             count(&format!("{p}.leaf.step_cap"), *step_cap, limits::STEP_CAP)?;
