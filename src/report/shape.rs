@@ -135,6 +135,13 @@ mod tests {
         TableRow { name: name.into(), learner: String::new(), tally }
     }
 
+    /// The targets judged on `rows` with row `index` replaced by `replacement`.
+    fn with_row(rows: &[TableRow], index: usize, replacement: TableRow) -> String {
+        let mut rows = rows.to_vec();
+        rows[index] = replacement;
+        shape_targets(&rows).unwrap()
+    }
+
     #[test]
     fn each_target_is_judged_from_the_rows_and_bins() {
         let rows = vec![
@@ -156,33 +163,25 @@ mod tests {
         assert!(lines[6].contains("**holds** (14.00 against 21.11 steps)"), "{md}");
 
         // π^p_2(M1) equal to π^r_b0 (a blind handover at the root plays its row): target 3 fails.
-        let mut blind = rows.clone();
-        blind[2] = row("p2-M1", tally(40, 50, 25.0, 18.0));
-        let md = shape_targets(&blind).unwrap();
+        let md = with_row(&rows, 2, row("p2-M1", tally(40, 50, 25.0, 18.0)));
         assert!(
             md.contains("3. π^p_D(M1) above π^r_b0 and non-decreasing in D = 2, 3, 4: **fails** (90.00 → 90.00, 94.00, 95.00 %"),
             "{md}"
         );
 
         // π^p_4(M2) surer but only 2.11 steps faster than π^r_b0: target 7 fails.
-        let mut slow = rows.clone();
-        slow[5] = row("p4-M2", tally(47, 50, 19.0, 19.0));
-        let md = shape_targets(&slow).unwrap();
+        let md = with_row(&rows, 5, row("p4-M2", tally(47, 50, 19.0, 19.0)));
         assert!(md.contains("**fails** (19.00 against 21.11 steps)"), "{md}");
 
         // π^p_4(M2) above π^p_4(M1) overall but not on [−2, −1]: target 4 fails.
-        let mut worse_left = rows.clone();
-        worse_left[5] = row("p4-M2", tally(44, 50, 14.0, 14.0));
-        let md = shape_targets(&worse_left).unwrap();
+        let md = with_row(&rows, 5, row("p4-M2", tally(44, 50, 14.0, 14.0)));
         assert!(
             md.contains("4. π^p_4(M2) ≥ π^p_4(M1), gain near θ = −2 mm: **fails** (94.00 vs 95.00 %; on [−2, −1] mm 88.00 vs 90.00 %)"),
             "{md}"
         );
 
         // A left policy that never succeeds on [−2, −1] mm is not faster there.
-        let mut never_left = rows.clone();
-        never_left[6] = row("robust-left", tally(0, 0, 0.0, 0.0));
-        let md = shape_targets(&never_left).unwrap();
+        let md = with_row(&rows, 6, row("robust-left", tally(0, 0, 0.0, 0.0)));
         assert!(
             md.contains("5. π^r_b[−2,−1] worse overall, fewer steps on [−2, −1] mm: **fails** (0.00 vs 90.00 %; no success vs 25.0 steps)"),
             "{md}"
