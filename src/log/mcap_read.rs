@@ -242,10 +242,8 @@ impl RunLog {
         let topic = Topic::node(name);
         let nodes = self.some_records(&topic)?;
         let cells = scenario.theta.grid.edges.len() as u32 - 1;
-        let mut tree = crate::plan::Tree::from_nodes(&nodes, cells, states, spec.depth, spec.dirichlet_e, spec.condition)
-            .map_err(|e| Error::Usage(format!("{}: {}: {e}", self.file, topic.path())))?;
-        tree.dirichlet_pooled = spec.dirichlet_pooled;
-        Ok(tree)
+        crate::plan::Tree::from_nodes(&nodes, cells, states, spec)
+            .map_err(|e| Error::Usage(format!("{}: {}: {e}", self.file, topic.path())))
     }
 
     /// The J table of `policy` from its row records.

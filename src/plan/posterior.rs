@@ -14,32 +14,39 @@ use crate::scenario::Condition;
 /// `belief` in place (unnormalised).
 fn multiply_likelihood(tree: &Tree, node: NodeId, action: Action, outcome: Obs, belief: &mut [f64]) {
     let cells = tree.cells as usize;
-    // (arrivals at the outcome, total) per cell.
-    let counts: Vec<(u32, u32)> = match tree.condition {
+    match tree.condition {
         Condition::History => {
             let edge = tree.edge(node, action);
             let child = tree.child(node, action, outcome);
-            (0..cells).map(|i| (child.map_or(0, |c| tree.arrivals[c.index() * cells + i]), tree.edge_total[edge * cells + i])).collect()
+            let arrivals = |i: usize| child.map_or(0, |c| tree.arrivals[c.index() * cells + i]);
+            times_likelihood(tree, belief, |i| (arrivals(i), tree.edge_total[edge * cells + i]));
         }
         Condition::State => {
             let pooled = tree.pooled.get(&(tree.outcome[node.index()], action));
-            (0..cells)
-                .map(|i| (pooled.and_then(|p| p.by_outcome.get(&outcome)).map_or(0, |c| c[i]), pooled.map_or(0, |p| p.total[i])))
-                .collect()
+            let arrivals = pooled.and_then(|p| p.by_outcome.get(&outcome));
+            times_likelihood(tree, belief, |i| (arrivals.map_or(0, |c| c[i]), pooled.map_or(0, |p| p.total[i])));
         }
-    };
+    }
+}
+
+/// `belief` times the likelihood per cell from `counts(i)` = (arrivals at the outcome, total):
+/// the scalar prior e, or the pooled prior α·p̄ when the tree has one.
+fn times_likelihood(tree: &Tree, belief: &mut [f64], counts: impl Fn(usize) -> (u32, u32)) {
     let e = tree.dirichlet_e;
     let ke = f64::from(tree.outcomes) * e;
     let alpha = tree.dirichlet_pooled;
     if alpha > 0.0 {
         // The outcome's frequency pooled over cells, summed in cell order.
-        let (v_all, total_all) = counts.iter().fold((0u64, 0u64), |(v, t), &(vi, ti)| (v + u64::from(vi), t + u64::from(ti)));
+        let (v_all, total_all) =
+            (0..belief.len()).map(&counts).fold((0u64, 0u64), |(v, t), (vi, ti)| (v + u64::from(vi), t + u64::from(ti)));
         let pooled = (e + v_all as f64) / (ke + total_all as f64);
-        for (b, &(v, total)) in belief.iter_mut().zip(&counts) {
+        for (i, b) in belief.iter_mut().enumerate() {
+            let (v, total) = counts(i);
             *b *= (f64::from(v) + alpha * pooled) / (f64::from(total) + alpha);
         }
     } else {
-        for (b, &(v, total)) in belief.iter_mut().zip(&counts) {
+        for (i, b) in belief.iter_mut().enumerate() {
+            let (v, total) = counts(i);
             *b *= (e + f64::from(v)) / (ke + f64::from(total));
         }
     }

@@ -3,7 +3,7 @@
 //! actions and discrete outcomes are distinct types ([`NodeId`], [`Action`], [`Obs`]), so a call
 //! cannot swap them; all three serialise as their `u32`, so the digests see plain integers.
 
-use crate::scenario::Condition;
+use crate::scenario::{Condition, TreeSpec};
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -57,7 +57,7 @@ pub struct Tree {
     pub dirichlet_e: f64,
     /// α of the pooled prior (`TreeSpec::dirichlet_pooled`); 0 is the scalar prior e. Not part
     /// of the tree's bytes (the scenario digest holds it), so trees without it hash as before;
-    /// whoever rebuilds a tree from bytes or records sets it from the tree's spec.
+    /// a tree read back from bytes sets it from its spec ([`Tree::from_nodes`] does so itself).
     #[serde(skip)]
     pub dirichlet_pooled: f64,
     pub condition: Condition,
@@ -255,20 +255,14 @@ impl Tree {
 
     /// The tree the records of all its nodes describe, in creation order; an error names the
     /// first record that does not fit (a foreign, reordered or inconsistent log).
-    pub fn from_nodes(
-        nodes: &[NodeRecord],
-        cells: u32,
-        states: u32,
-        depth_limit: u32,
-        dirichlet_e: f64,
-        condition: Condition,
-    ) -> Result<Tree, String> {
+    pub fn from_nodes(nodes: &[NodeRecord], cells: u32, states: u32, spec: &TreeSpec) -> Result<Tree, String> {
         let root = nodes.first().ok_or("no node records")?;
         let actions = root.edges.len() as u32;
         if actions == 0 {
             return Err("the root has no edges".into());
         }
-        let mut tree = Tree::new(actions, cells, states, depth_limit, dirichlet_e, condition, Obs(root.outcome));
+        let mut tree = Tree::new(actions, cells, states, spec.depth, spec.dirichlet_e, spec.condition, Obs(root.outcome));
+        tree.dirichlet_pooled = spec.dirichlet_pooled;
         let c = cells as usize;
         for (i, node) in nodes.iter().enumerate() {
             let id = i as u32;
@@ -306,7 +300,7 @@ impl Tree {
                 tree.edge_total[e * c..(e + 1) * c].copy_from_slice(&edge.theta_total);
             }
         }
-        if condition == Condition::State {
+        if spec.condition == Condition::State {
             tree.pool_arrivals();
         }
         Ok(tree)
