@@ -75,18 +75,29 @@ pub fn upstream(log: &RunLog, file: &str, scenario: &Scenario, first: Stage) -> 
         other => return Err(Error::Usage(format!("--from {}: a reusing run starts at `jtable` or `tree`", other.name()))),
     };
     let logged = log.scenario()?;
-    let may_differ = |key: &str| DOWNSTREAM_KEYS.contains(&key) || (from_jtables && JTABLE_KEYS.contains(&key));
+    // Refined J tables are searched for on the trees and started where the evaluation starts.
+    let feeds_jtables =
+        |key: &str| scenario.jtables.refine.is_some() && (key.split('.').next() == Some("trees") || key.starts_with("evaluation.start"));
+    let may_differ = |key: &str| {
+        let section = key.split('.').next().unwrap_or_default();
+        (DOWNSTREAM_KEYS.contains(&section) && (from_jtables || !feeds_jtables(key))) || (from_jtables && JTABLE_KEYS.contains(&section))
+    };
     let upstream_changes: Vec<String> = scenario_changes(&logged, scenario)
         .into_iter()
-        .filter(|c| !may_differ(c.key.split('.').next().unwrap_or_default()))
+        .filter(|c| !may_differ(&c.key))
         .map(|c| format!("{} {} -> {}", c.key, c.a.as_deref().unwrap_or("(none)"), c.b.as_deref().unwrap_or("(none)")))
         .collect();
     if !upstream_changes.is_empty() {
         return Err(Error::Usage(format!(
-            "--reuse {file}: the scenario differs from that run's upstream of the {} ({}); only {}[trees], [replanners] and [evaluation] may differ",
+            "--reuse {file}: the scenario differs from that run's upstream of the {} ({}); only {}[trees], [replanners] and [evaluation] may differ{}",
             if from_jtables { "J tables" } else { "trees" },
             upstream_changes.join("; "),
-            if from_jtables { "[jtables], [policy_sets], " } else { "" }
+            if from_jtables { "[jtables], [policy_sets], " } else { "" },
+            if scenario.jtables.refine.is_some() && !from_jtables {
+                " (with jtables.refine, not [trees] or evaluation.start: the J tables are refined along the trees; add --from jtable)"
+            } else {
+                ""
+            }
         )));
     }
     let names = Names::of(scenario);

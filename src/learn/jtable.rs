@@ -46,6 +46,25 @@ impl JTable {
         self.visits[cell * self.states as usize + s as usize]
     }
 
+    /// Joins more episodes' sums of costs-to-go and visits (one [`CellRow`] per cell, in cell
+    /// order) to the table: an entry they visited becomes the mean over its old visits and the
+    /// new ones, (value·n + Σ) / (n + m), which is the fallback-free mean since the old value of
+    /// a visited entry is its sum / n (scenario checks refuse `fallback_visits` with
+    /// `refine`); an entry they did not visit keeps its value, fallback included.
+    pub fn join(&mut self, rows: &[CellRow]) {
+        let states = self.states as usize;
+        for (cell, (sums, visits, transitions)) in rows.iter().enumerate() {
+            for s in (0..states).filter(|s| visits[*s] > 0) {
+                let i = cell * states + s;
+                let (n, m) = (f64::from(self.visits[i]), f64::from(visits[s]));
+                let old = if self.visits[i] > 0 { self.value[i] * n } else { 0.0 };
+                self.value[i] = (old + sums[s]) / (n + m);
+                self.visits[i] += visits[s];
+            }
+            self.transitions += transitions;
+        }
+    }
+
     /// One record per θ cell (`edges` are the θ grid's), as logged.
     pub fn rows(&self, edges: &[f64]) -> Vec<JTableRow> {
         let states = self.states as usize;
@@ -286,6 +305,28 @@ fn borrowed_from_adjacent_cells(table: &JTable) -> Vec<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn joined_visits_make_the_mean_over_old_and_new_and_leave_the_rest() {
+        const F: f64 = 1e5;
+        // 2 cells × 3 states: (cell 0, s0) has 2 visits at mean 10, (cell 0, s1) none (fallback).
+        let mut table = JTable {
+            policy: "p".into(),
+            cells: 2,
+            states: 3,
+            value: vec![10.0, F, 4.0, F, F, 7.0],
+            visits: vec![2, 0, 1, 0, 0, 3],
+            fallback: F,
+            transitions: 5,
+        };
+        let rows: Vec<CellRow> = vec![(vec![50.0, 6.0, 0.0], vec![3, 2, 0], 11), (vec![0.0, 0.0, 3.0], vec![0, 0, 1], 2)];
+        table.join(&rows);
+        // s0: (2·10 + 50) / 5 = 14; s1: 6 / 2 = 3 (the fallback is not a visit); s2 untouched;
+        // cell 1 s2: (3·7 + 3) / 4 = 6.
+        assert_eq!(table.value, vec![14.0, 3.0, 4.0, F, F, 6.0]);
+        assert_eq!(table.visits, vec![5, 2, 1, 0, 0, 4]);
+        assert_eq!(table.transitions, 18);
+    }
 
     #[test]
     fn an_unvisited_entry_borrows_the_visit_weighted_mean_of_its_adjacent_cells() {

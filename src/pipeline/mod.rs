@@ -5,6 +5,7 @@
 //! while a stage runs, through `Ordered` lanes that keep index order; each stage's digest is
 //! logged as soon as it is known. The recorder never feeds back.
 
+mod refine;
 mod stages;
 mod timing;
 pub mod units;

@@ -3,6 +3,7 @@
 //! when this process is a shard of the stage). Parallel work is split into work units by index,
 //! run or read back by the [`UnitPlan`], and its records merged in index order.
 
+use super::refine::{refine_tables, refine_units, refuse_sharding};
 use super::units::UnitPlan;
 use super::{Progress, RunOutput, controller_for, note_digest};
 use crate::codec;
@@ -82,6 +83,8 @@ pub fn jtable_stage<M: Model>(cx: &StageContext<'_, M>, out: &mut RunOutput, rec
     let tick = |n: u64| progress.advance(n);
     let needed = out.names.in_policy_sets();
     let cells = theta_grid.cells();
+    let refine = scenario.jtables.refine.as_ref();
+    refuse_sharding(refine, units)?;
     progress.stage("jtable", (needed.len() * cells) as u64);
     let fallbacks: Vec<_> = needed
         .iter()
@@ -105,14 +108,18 @@ pub fn jtable_stage<M: Model>(cx: &StageContext<'_, M>, out: &mut RunOutput, rec
             seed: scenario.seed,
         })
         .collect();
-    let total = needed.len() * cells;
+    let estimates = needed.len() * cells;
+    let total = estimates + refine_units(refine, &out.names, needed.len(), cells);
     let rows: Option<Vec<CellRow>> =
-        units.run(Stage::Jtable, 0..total, total, rec, |i, _lane| estimate_cell(&inputs[i / cells], i % cells))?;
+        units.run(Stage::Jtable, 0..estimates, total, rec, |i, _lane| estimate_cell(&inputs[i / cells], i % cells))?;
     progress.finish_stage();
     let Some(rows) = rows else { return Ok(None) };
-    let tables: Vec<_> = inputs.iter().zip(rows.chunks(cells.max(1))).map(|(input, rows)| assemble_jtable(input, rows.to_vec())).collect();
+    let mut tables: Vec<_> =
+        inputs.iter().zip(rows.chunks(cells.max(1))).map(|(input, rows)| assemble_jtable(input, rows.to_vec())).collect();
     drop(inputs);
-    let mut transitions = 0;
+    let Some(mut transitions) = refine_tables(cx, &out.names, &needed, &out.policies, &mut tables, (estimates, total), rec)? else {
+        return Ok(None);
+    };
     for (id, table) in needed.into_iter().zip(tables) {
         let name = out.names.policy_name(id).to_string();
         transitions += table.transitions;

@@ -40,6 +40,11 @@ impl<'a> Deployed<'a> {
         Deployed { tree, prior, handoff, node: Some(ROOT), belief: None, follow: None, t: 0, switch: None }
     }
 
+    /// Whether the episode is past its handover (the tree no longer chooses).
+    pub fn has_switched(&self) -> bool {
+        self.follow.is_some()
+    }
+
     fn switch_to(&mut self, s: u32) {
         let (policy, predicted) = match &self.handoff {
             Handoff::Rollout(p) => (*p, None),

@@ -4,10 +4,12 @@
 
 mod deploy;
 mod posterior;
+mod refine;
 mod search;
 mod tree;
 
 pub use deploy::{Deployed, Handoff, Replanner};
 pub use posterior::{LeafChoice, best_policy, posterior, weighted_visits};
+pub use refine::{RefineInput, refine_cell};
 pub use search::{SearchInput, search};
 pub use tree::{Action, EdgeRecord, NO_ACTION, NodeId, NodeRecord, Obs, ROOT, Tree};

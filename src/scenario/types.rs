@@ -256,6 +256,24 @@ pub struct JTableSpec {
     /// as before.
     #[serde(default, skip_serializing_if = "is_false")]
     pub borrow_adjacent: bool,
+    /// More J episodes where the trees hand over (issue 10): in each round every Bayesian-leaf
+    /// tree is searched on the J tables so far (a pilot, the tree's own spec and streams), and
+    /// each member of its policy set runs `episodes` episodes per θ cell that follow the pilot's
+    /// deployment and hand over to that member; their visits after the handover join the
+    /// member's table. So J tables depend on `[trees]` and `evaluation.start` when this is set.
+    /// Absent, the default, is left out of the canonical form: scenarios without it hash as before.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub refine: Option<RefineSpec>,
+}
+
+/// The J stage's refinement rounds (see [`JTableSpec::refine`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RefineSpec {
+    /// Pilot searches, each followed by J episodes along its deployment (≥ 1).
+    pub rounds: u32,
+    /// J episodes per (tree, member of its set, θ cell) and round.
+    pub episodes: u32,
 }
 
 fn is_false(b: &bool) -> bool {

@@ -230,6 +230,14 @@ pub fn validate(s: &Scenario) -> Check {
     if !(a.is_finite() && a >= 0.0) {
         return Err(Invalid::at("jtables.fallback_visits", "a finite number ≥ 0 of pseudo-visits", a.to_string()));
     }
+    if let Some(refine) = &s.jtables.refine {
+        count("jtables.refine.rounds", refine.rounds, limits::DEPTH)?;
+        count("jtables.refine.episodes", refine.episodes, limits::EPISODES)?;
+        if a != 0.0 {
+            // A refined entry joins its new visits to the old by value × visits, the plain mean's sum.
+            return Err(Invalid::at("jtables.fallback_visits", "0 when jtables.refine is set", a.to_string()));
+        }
+    }
     let sets: BTreeSet<&str> = s.policy_sets.keys().map(String::as_str).collect();
     for (name, t) in &s.trees {
         let p = format!("trees.{name}");

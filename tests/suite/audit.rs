@@ -288,6 +288,38 @@ fn reuse_from_the_jtables_reruns_them_with_the_digests_of_a_full_run() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// With `jtables.refine` the J tables are refined along the trees, so a tree setting is upstream
+/// of them: reusing the tables is refused, and `--from jtable` refines them again.
+#[test]
+fn reuse_of_refined_tables_refuses_a_tree_change_unless_it_reruns_them() {
+    let dir = temp("reuse-refined");
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = std::fs::read_to_string(root().join("scenarios/tiger.toml")).unwrap();
+    let scenario = dir.join("tiger-refined.toml");
+    std::fs::write(&scenario, text.replacen("[trees.tree-d3]", "[jtables.refine]\nrounds = 1\nepisodes = 20\n\n[trees.tree-d3]", 1))
+        .unwrap();
+    let a = dir.join("a");
+    run_ci(&scenario, &a, "summary");
+    let change = ["--set", "trees.tree-d3.simulations=5000"];
+    let run = |out: &str, extra: &[&str]| {
+        let out = dir.join(out);
+        let mut args =
+            vec!["run", scenario.to_str().unwrap(), "--profile", "ci", "--out", out.to_str().unwrap(), "--reuse", a.to_str().unwrap()];
+        args.extend(extra);
+        tenon(&args)
+    };
+    let (code, _, err) = run("b", &change);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("trees.tree-d3.simulations") && err.contains("with jtables.refine, not [trees]"), "{err}");
+    let (code, _, err) = run("c", &[&change[..], &["--from", "jtable"]].concat());
+    assert_eq!(code, 0, "{err}");
+    let (code, _, err) = run("d", &[]);
+    assert_eq!(code, 0, "{err}");
+    let digests = |run: &str| std::fs::read_to_string(dir.join(run).join("digests.json")).unwrap();
+    assert_eq!(digests("a"), digests("d"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 #[test]
 fn node_records_that_do_not_fit_are_located_errors_not_panics() {
     let (dir, file, log) = tiger_summary_run("nodes");

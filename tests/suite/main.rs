@@ -10,6 +10,7 @@ mod exact;
 mod golden;
 mod peg;
 mod properties;
+mod refine;
 mod scenario_errors;
 mod shards;
 mod tidy;

@@ -325,3 +325,18 @@ fn a_bad_override_names_itself_the_field_and_what_was_expected() {
     let e = refused_override(&["--set", "trees.tree-d3.dirichlet_e=0.5", "--set", "trees.tree-d3.dirichlet_e=-1.0"]);
     assert!(e.contains("--set trees.tree-d3.dirichlet_e=-1.0: field"), "{e}");
 }
+
+#[test]
+fn refinement_rounds_must_be_counted_and_need_the_plain_mean() {
+    let refine = |body: &str| format!("fallback = \"cap\"\n\n[jtables.refine]\n{body}\n\n[trees.tree-d3]");
+    let e = check_broken("refine-rounds", "fallback = \"cap\"\n\n[trees.tree-d3]", &refine("rounds = 0\nepisodes = 10"));
+    assert_names(&e, 59, "jtables.refine.rounds", "expected a positive count, found 0");
+    let e = check_broken("refine-typo", "fallback = \"cap\"\n\n[trees.tree-d3]", &refine("rounds = 1\nepisode = 10"));
+    assert_names(&e, 60, "jtables.refine.episode", "expected `rounds` or `episodes`");
+    let e = check_broken(
+        "refine-pseudo-visits",
+        "fallback = \"cap\"\n\n[trees.tree-d3]",
+        &format!("fallback_visits = 0.5\n{}", refine("rounds = 1\nepisodes = 10")),
+    );
+    assert_names(&e, 56, "jtables.fallback_visits", "expected 0 when jtables.refine is set, found 0.5");
+}

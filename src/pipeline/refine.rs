@@ -1,0 +1,122 @@
+//! The J stage's refinement rounds (`jtables.refine`): pilot searches on the J tables so far, then
+//! J episodes along each pilot's deployment for every member of its set ([`refine_cell`]),
+//! joined to the tables. Every pilot and every (member, θ cell) is a work unit of the J stage,
+//! numbered after the stage's first (estimate) units, round by round.
+
+use super::StageContext;
+use super::units::UnitPlan;
+use crate::error::{Error, Result};
+use crate::learn::{CellRow, JTable};
+use crate::model::Model;
+use crate::plan::{RefineInput, SearchInput, Tree, refine_cell, search};
+use crate::record::{NullRecorder, Recorder, Stage};
+use crate::scenario::{Leaf, Names, PolicyId, RefineSpec, TreeId};
+
+/// The units the refinement adds to the J stage: per round, one pilot per Bayesian-leaf tree and
+/// one per (member, θ cell).
+pub fn refine_units(refine: Option<&RefineSpec>, names: &Names, members: usize, cells: usize) -> usize {
+    refine.map_or(0, |r| r.rounds as usize * (bayes_trees(names).len() + members * cells))
+}
+
+/// The trees whose leaf reads J, in name order.
+fn bayes_trees(names: &Names) -> Vec<TreeId> {
+    names.trees().filter(|(_, t)| matches!(t.leaf, Leaf::Bayes)).map(|(id, _)| id).collect()
+}
+
+/// Refines `tables` (one per `members` entry, in that order) round by round; its units start at
+/// `first` of the stage's `total`. Returns the pilots' transitions (the refinement's own are in
+/// the tables' counts), `None` for a shard.
+pub fn refine_tables<M: Model>(
+    cx: &StageContext<'_, M>,
+    names: &Names,
+    members: &[PolicyId],
+    policies: &std::collections::BTreeMap<PolicyId, crate::learn::Policy>,
+    tables: &mut [JTable],
+    (first, total): (usize, usize),
+    rec: &mut (dyn Recorder + Send),
+) -> Result<Option<u64>> {
+    let StageContext { model, scenario, theta_grid, progress, units } = *cx;
+    let Some(refine) = &scenario.jtables.refine else { return Ok(Some(0)) };
+    let tick = |n: u64| progress.advance(n);
+    let trees = bayes_trees(names);
+    let cells = theta_grid.cells();
+    let table_of = |id: &PolicyId| members.iter().position(|m| m == id).expect("every member of a policy set has a J table");
+    let mut transitions = 0;
+    let mut next = first;
+    for round in 0..refine.rounds {
+        progress.stage(
+            &format!("jtable pilots, round {}", round + 1),
+            trees.iter().map(|t| u64::from(names.tree_of(*t).spec.simulations)).sum(),
+        );
+        let pilots: Option<Vec<(Tree, u64)>> = units.run(Stage::Jtable, next..next + trees.len(), total, rec, |i, _lane| {
+            let tree = names.tree_of(trees[i - next]);
+            let mut rng = crate::rng::Stream::derive(scenario.seed, "plan", &format!("{}/root", tree.name), 0);
+            let input = SearchInput {
+                model,
+                name: &tree.name,
+                spec: &tree.spec,
+                prior: &scenario.theta.prior,
+                theta_grid,
+                jtables: tree.set.iter().map(|p| &tables[table_of(p)]).collect(),
+                rollout: None,
+                root: model.initial(scenario.evaluation.start, 0.0, &mut rng),
+                seed: scenario.seed,
+                tick: &tick,
+            };
+            search(&input, &mut NullRecorder)
+        })?;
+        progress.finish_stage();
+        next += trees.len();
+        let Some(pilots) = pilots else { return Ok(None) };
+        let pilots: Vec<Tree> = trees
+            .iter()
+            .zip(pilots)
+            .map(|(id, (mut tree, n))| {
+                transitions += n;
+                // A unit read back from file carries no pooled prior weight (see `Tree::dirichlet_pooled`).
+                tree.dirichlet_pooled = names.tree_of(*id).spec.dirichlet_pooled;
+                tree
+            })
+            .collect();
+        let inputs: Vec<RefineInput<'_, M>> = members
+            .iter()
+            .map(|id| RefineInput {
+                model,
+                policy: &policies[id],
+                pilots: trees.iter().zip(&pilots).filter(|(t, _)| names.tree_of(**t).set.contains(id)).map(|(_, p)| p).collect(),
+                prior: &scenario.theta.prior,
+                theta_grid,
+                start: scenario.evaluation.start,
+                episodes: refine.episodes,
+                step_cap: scenario.jtables.step_cap,
+                truncated_cost: scenario.jtables.truncated_cost,
+                round,
+                seed: scenario.seed,
+            })
+            .collect();
+        progress.stage(&format!("jtable refine, round {}", round + 1), (members.len() * cells) as u64);
+        let rows: Option<Vec<CellRow>> = units.run(Stage::Jtable, next..next + members.len() * cells, total, rec, |i, _lane| {
+            let j = i - next;
+            let row = refine_cell(&inputs[j / cells], j % cells);
+            tick(1);
+            row
+        })?;
+        progress.finish_stage();
+        next += members.len() * cells;
+        let Some(rows) = rows else { return Ok(None) };
+        for (table, rows) in tables.iter_mut().zip(rows.chunks(cells.max(1))) {
+            table.join(rows);
+        }
+    }
+    Ok(Some(transitions))
+}
+
+/// A refinement round reads every earlier unit of the stage, which a shard of it does not have.
+pub fn refuse_sharding(refine: Option<&RefineSpec>, units: &UnitPlan) -> Result<()> {
+    if refine.is_some() && units.shard_stage() == Some(Stage::Jtable) {
+        return Err(Error::Usage(
+            "jtables.refine: the J stage's refinement rounds read all of the stage's earlier units, so the J stage cannot be sharded; shard `tree` or `eval`".into(),
+        ));
+    }
+    Ok(())
+}

@@ -1,0 +1,86 @@
+//! The J tables' refinement along the trees (`jtables.refine`): its first round's pilots are
+//! exactly the trees an unrefined run grows, its episodes join those tables, and the result is the
+//! same for any thread count.
+
+use super::common::{run, scenario};
+use std::collections::BTreeMap;
+use tenon::Scenario;
+use tenon::grid::ThetaGrid;
+use tenon::learn::{CellRow, JTable};
+use tenon::model::{Model, WithModel, with_model};
+use tenon::pipeline::RunOutput;
+use tenon::plan::{RefineInput, refine_cell};
+use tenon::scenario::{Leaf, RefineSpec};
+
+fn refined(rounds: u32) -> Scenario {
+    let mut s = scenario("chain", Some("ci"));
+    s.jtables.refine = Some(RefineSpec { rounds, episodes: 25 });
+    s
+}
+
+/// The unrefined run's J tables with one refinement round along its own trees, joined by hand.
+struct ByHand<'a> {
+    scenario: &'a Scenario,
+    plain: &'a RunOutput,
+}
+
+impl WithModel for ByHand<'_> {
+    type Output = BTreeMap<String, JTable>;
+    fn call<M: Model>(self, model: &M) -> BTreeMap<String, JTable> {
+        let (s, plain) = (self.scenario, self.plain);
+        let grid = ThetaGrid::of(&s.theta);
+        let refine = s.jtables.refine.as_ref().unwrap();
+        let bayes: Vec<_> = plain.names.trees().filter(|(_, t)| matches!(t.leaf, Leaf::Bayes)).collect();
+        let mut tables = BTreeMap::new();
+        for id in plain.names.in_policy_sets() {
+            let input = RefineInput {
+                model,
+                policy: &plain.policies[&id],
+                pilots: bayes.iter().filter(|(_, t)| t.set.contains(&id)).map(|(tree, _)| &plain.trees[tree]).collect(),
+                prior: &s.theta.prior,
+                theta_grid: &grid,
+                start: s.evaluation.start,
+                episodes: refine.episodes,
+                step_cap: s.jtables.step_cap,
+                truncated_cost: s.jtables.truncated_cost,
+                round: 0,
+                seed: s.seed,
+            };
+            let rows: Vec<CellRow> = (0..grid.cells()).map(|cell| refine_cell(&input, cell)).collect();
+            let mut table = plain.jtables[&id].clone();
+            table.join(&rows);
+            tables.insert(plain.names.policy_name(id).to_string(), table);
+        }
+        tables
+    }
+}
+
+#[test]
+fn one_round_joins_episodes_along_the_unrefined_trees_to_the_tables() {
+    let plain = run(&scenario("chain", Some("ci")));
+    let s = refined(1);
+    let out = run(&s);
+    let expected = with_model(&s, ByHand { scenario: &s, plain: &plain });
+    for (name, table) in &expected {
+        let got = out.jtable(name);
+        assert_eq!(got, table, "{name}: the stage's refined table is not the unrefined one joined with its trees' episodes");
+        let before = plain.jtable(name);
+        let added: u64 = got.visits.iter().zip(&before.visits).map(|(a, b)| u64::from(a - b)).sum();
+        assert!(added > 0, "{name}: the refinement added no visit");
+    }
+    // The trees then grow on the refined tables, so they (and everything after) may differ; the
+    // learners' stages cannot.
+    assert_eq!(out.digests["learn/robust"], plain.digests["learn/robust"]);
+}
+
+#[test]
+fn refined_tables_do_not_depend_on_the_thread_count() {
+    let s = refined(2);
+    let digests = |threads| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| run(&s).digests)
+    };
+    let one = digests(1);
+    assert_eq!(one, digests(2));
+    assert_ne!(one["jtable/robust"], run(&scenario("chain", Some("ci"))).digests["jtable/robust"]);
+}
