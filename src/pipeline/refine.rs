@@ -88,6 +88,7 @@ pub fn refine_tables<M: Model>(
                 theta_grid,
                 start: scenario.evaluation.start,
                 episodes: refine.episodes,
+                follow: refine.follow,
                 step_cap: scenario.jtables.step_cap,
                 truncated_cost: scenario.jtables.truncated_cost,
                 round,

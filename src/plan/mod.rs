@@ -3,6 +3,8 @@
 //! a finished tree.
 
 mod deploy;
+#[cfg(test)]
+mod line;
 mod posterior;
 mod refine;
 mod search;

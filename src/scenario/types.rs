@@ -274,6 +274,26 @@ pub struct RefineSpec {
     pub rounds: u32,
     /// J episodes per (tree, member of its set, θ cell) and round.
     pub episodes: u32,
+    /// How an episode follows the pilot before it hands over. `deployment`, the default (left
+    /// out of the canonical form), plays the pilot as π^p_D does: its greedy action at every
+    /// node. `visits` draws each action in proportion to the pilot's visits of it, so the
+    /// episodes cover what the search explored, as often as it explored it, and correct the
+    /// entries the next search will lean on, not only the ones this pilot deploys to.
+    #[serde(default, skip_serializing_if = "is_deployment")]
+    pub follow: Follow,
+}
+
+/// See [`RefineSpec::follow`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Follow {
+    #[default]
+    Deployment,
+    Visits,
+}
+
+fn is_deployment(f: &Follow) -> bool {
+    *f == Follow::Deployment
 }
 
 fn is_false(b: &bool) -> bool {

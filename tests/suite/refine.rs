@@ -10,11 +10,11 @@ use tenon::learn::{CellRow, JTable};
 use tenon::model::{Model, WithModel, with_model};
 use tenon::pipeline::RunOutput;
 use tenon::plan::{RefineInput, refine_cell};
-use tenon::scenario::{Leaf, RefineSpec};
+use tenon::scenario::{Follow, Leaf, RefineSpec};
 
-fn refined(rounds: u32) -> Scenario {
+fn refined(rounds: u32, follow: Follow) -> Scenario {
     let mut s = scenario("chain", Some("ci"));
-    s.jtables.refine = Some(RefineSpec { rounds, episodes: 25 });
+    s.jtables.refine = Some(RefineSpec { rounds, episodes: 25, follow });
     s
 }
 
@@ -41,6 +41,7 @@ impl WithModel for ByHand<'_> {
                 theta_grid: &grid,
                 start: s.evaluation.start,
                 episodes: refine.episodes,
+                follow: refine.follow,
                 step_cap: s.jtables.step_cap,
                 truncated_cost: s.jtables.truncated_cost,
                 round: 0,
@@ -58,24 +59,26 @@ impl WithModel for ByHand<'_> {
 #[test]
 fn one_round_joins_episodes_along_the_unrefined_trees_to_the_tables() {
     let plain = run(&scenario("chain", Some("ci")));
-    let s = refined(1);
-    let out = run(&s);
-    let expected = with_model(&s, ByHand { scenario: &s, plain: &plain });
-    for (name, table) in &expected {
-        let got = out.jtable(name);
-        assert_eq!(got, table, "{name}: the stage's refined table is not the unrefined one joined with its trees' episodes");
-        let before = plain.jtable(name);
-        let added: u64 = got.visits.iter().zip(&before.visits).map(|(a, b)| u64::from(a - b)).sum();
-        assert!(added > 0, "{name}: the refinement added no visit");
+    for follow in [Follow::Deployment, Follow::Visits] {
+        let s = refined(1, follow);
+        let out = run(&s);
+        let expected = with_model(&s, ByHand { scenario: &s, plain: &plain });
+        for (name, table) in &expected {
+            let got = out.jtable(name);
+            assert_eq!(got, table, "{name}, {follow:?}: the stage's table is not the unrefined one joined with its trees' episodes");
+            let before = plain.jtable(name);
+            let added: u64 = got.visits.iter().zip(&before.visits).map(|(a, b)| u64::from(a - b)).sum();
+            assert!(added > 0, "{name}, {follow:?}: the refinement added no visit");
+        }
+        // The trees then grow on the refined tables, so they (and everything after) may differ;
+        // the learners' stages cannot.
+        assert_eq!(out.digests["learn/robust"], plain.digests["learn/robust"]);
     }
-    // The trees then grow on the refined tables, so they (and everything after) may differ; the
-    // learners' stages cannot.
-    assert_eq!(out.digests["learn/robust"], plain.digests["learn/robust"]);
 }
 
 #[test]
 fn refined_tables_do_not_depend_on_the_thread_count() {
-    let s = refined(2);
+    let s = refined(2, Follow::Visits);
     let digests = |threads| {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
         pool.install(|| run(&s).digests)

@@ -332,7 +332,7 @@ fn refinement_rounds_must_be_counted_and_need_the_plain_mean() {
     let e = check_broken("refine-rounds", "fallback = \"cap\"\n\n[trees.tree-d3]", &refine("rounds = 0\nepisodes = 10"));
     assert_names(&e, 59, "jtables.refine.rounds", "expected a positive count, found 0");
     let e = check_broken("refine-typo", "fallback = \"cap\"\n\n[trees.tree-d3]", &refine("rounds = 1\nepisode = 10"));
-    assert_names(&e, 60, "jtables.refine.episode", "expected `rounds` or `episodes`");
+    assert_names(&e, 60, "jtables.refine.episode", "expected one of `rounds`, `episodes`, `follow`");
     let e = check_broken(
         "refine-pseudo-visits",
         "fallback = \"cap\"\n\n[trees.tree-d3]",
