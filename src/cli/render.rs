@@ -19,7 +19,7 @@ use std::path::{Path, PathBuf};
 pub struct RenderArgs {
     /// Scenario file; default: the run's own scenario (with --run), else the embedded one.
     scenario: Option<PathBuf>,
-    /// A run.mcap whose stationary policies can be drawn.
+    /// A run.mcap, or the run directory holding it, whose stationary policies can be drawn.
     #[arg(long)]
     run: Option<PathBuf>,
     /// `force-feedback` (built in) or the name of a stationary policy in the run.
@@ -50,7 +50,8 @@ fn peg_model(scenario: &Scenario) -> Result<PegInHole> {
 }
 
 pub fn render(args: RenderArgs) -> Result<()> {
-    let log = args.run.as_ref().map(|r| read_run(r)).transpose()?;
+    let run_file = args.run.as_deref().map(super::run_mcap);
+    let log = run_file.as_deref().map(read_run).transpose()?;
     let scenario = match (&args.scenario, &log) {
         (Some(path), _) => crate::load_scenario(path, None)?,
         (None, Some(log)) => log.scenario()?,
@@ -81,7 +82,7 @@ pub fn render(args: RenderArgs) -> Result<()> {
         drawn.push(Drawn { row: args.policy.clone(), theta: *theta, states, outcome, handover: None });
     }
     let dir =
-        args.out.or_else(|| args.run.as_ref().and_then(|r| r.parent().map(PathBuf::from))).unwrap_or_else(|| PathBuf::from("runs/render"));
+        args.out.or_else(|| run_file.as_ref().and_then(|r| r.parent().map(PathBuf::from))).unwrap_or_else(|| PathBuf::from("runs/render"));
     write_figure1(&model, &drawn, &dir, thetas.len())
 }
 

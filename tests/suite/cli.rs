@@ -1,6 +1,6 @@
 //! The commands at the process boundary: check, run, tree, report, and the run file they share.
 
-use super::common::{root, tenon};
+use super::common::{root, run_ci, tenon};
 use serde_json::Value;
 use std::path::PathBuf;
 
@@ -180,6 +180,13 @@ fn render_draws_figure1_for_three_thetas_and_refuses_other_models() {
     let tiger = root().join("scenarios/tiger.toml");
     let (code, _, err) = tenon(&["render", tiger.to_str().unwrap()]);
     assert_eq!(code, 2);
+    assert!(err.contains("render draws the peg-in-hole model"), "{err}");
+    // A run directory stands for its run.mcap, as for every other command that reads a run: the
+    // scenario comes from the tiger run's log, and is refused for its model.
+    let run = dir.join("tiger-run");
+    run_ci(&tiger, &run, "summary");
+    let (code, _, err) = tenon(&["render", "--run", run.to_str().unwrap()]);
+    assert_eq!(code, 2, "{err}");
     assert!(err.contains("render draws the peg-in-hole model"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
