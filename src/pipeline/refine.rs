@@ -3,12 +3,13 @@
 //! joined to the tables. Every pilot and every (member, θ cell) is a work unit of the J stage,
 //! numbered after the stage's first (estimate) units, round by round.
 
-use super::StageContext;
+use super::stages::{search_input, with_spec_weights};
 use super::units::UnitPlan;
+use super::{RunOutput, StageContext};
 use crate::error::{Error, Result};
 use crate::learn::{CellRow, JTable};
 use crate::model::Model;
-use crate::plan::{RefineInput, SearchInput, Tree, refine_cell, search};
+use crate::plan::{RefineInput, Tree, refine_cell, search};
 use crate::record::{NullRecorder, Recorder, Stage};
 use crate::scenario::{Leaf, Names, PolicyId, RefineSpec, TreeId};
 
@@ -28,15 +29,15 @@ fn bayes_trees(names: &Names) -> Vec<TreeId> {
 /// the tables' counts), `None` for a shard.
 pub fn refine_tables<M: Model>(
     cx: &StageContext<'_, M>,
-    names: &Names,
+    out: &RunOutput,
     members: &[PolicyId],
-    policies: &std::collections::BTreeMap<PolicyId, crate::learn::Policy>,
     tables: &mut [JTable],
     (first, total): (usize, usize),
     rec: &mut (dyn Recorder + Send),
 ) -> Result<Option<u64>> {
     let StageContext { model, scenario, theta_grid, progress, units } = *cx;
     let Some(refine) = &scenario.jtables.refine else { return Ok(Some(0)) };
+    let (names, policies) = (&out.names, &out.policies);
     let tick = |n: u64| progress.advance(n);
     let trees = bayes_trees(names);
     let cells = theta_grid.cells();
@@ -50,20 +51,8 @@ pub fn refine_tables<M: Model>(
         );
         let pilots: Option<Vec<(Tree, u64)>> = units.run(Stage::Jtable, next..next + trees.len(), total, rec, |i, _lane| {
             let tree = names.tree_of(trees[i - next]);
-            let mut rng = crate::rng::Stream::derive(scenario.seed, "plan", &format!("{}/root", tree.name), 0);
-            let input = SearchInput {
-                model,
-                name: &tree.name,
-                spec: &tree.spec,
-                prior: &scenario.theta.prior,
-                theta_grid,
-                jtables: tree.set.iter().map(|p| &tables[table_of(p)]).collect(),
-                rollout: None,
-                root: model.initial(scenario.evaluation.start, 0.0, &mut rng),
-                seed: scenario.seed,
-                tick: &tick,
-            };
-            search(&input, &mut NullRecorder)
+            let jtables = tree.set.iter().map(|p| &tables[table_of(p)]).collect();
+            search(&search_input(cx, tree, jtables, policies, &tick), &mut NullRecorder)
         })?;
         progress.finish_stage();
         next += trees.len();
@@ -71,11 +60,9 @@ pub fn refine_tables<M: Model>(
         let pilots: Vec<Tree> = trees
             .iter()
             .zip(pilots)
-            .map(|(id, (mut tree, n))| {
+            .map(|(id, (tree, n))| {
                 transitions += n;
-                // A unit read back from file carries no pooled prior weight (see `Tree::dirichlet_pooled`).
-                tree.dirichlet_pooled = names.tree_of(*id).spec.dirichlet_pooled;
-                tree
+                with_spec_weights(tree, &names.tree_of(*id).spec)
             })
             .collect();
         let inputs: Vec<RefineInput<'_, M>> = members

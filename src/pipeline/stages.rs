@@ -10,11 +10,12 @@ use crate::codec;
 use crate::error::Result;
 use crate::eval::{EpisodeResult, EvalJob, EvalOutput, Switch, evaluate_range};
 use crate::grid::ThetaGrid;
-use crate::learn::{CellRow, JTableInput, QFallback, assemble_jtable, estimate_cell, fixed_policy, learn, mirror_policy};
+use crate::learn::{CellRow, JTable, JTableInput, Policy, QFallback, assemble_jtable, estimate_cell, fixed_policy, learn, mirror_policy};
 use crate::model::Model;
 use crate::plan::{SearchInput, Tree, search};
 use crate::record::{RecordExt, Recorder, Stage, Topic};
-use crate::scenario::{Fallback, Leaf, Prior, Scenario};
+use crate::scenario::{Fallback, Leaf, PolicyId, Prior, ResolvedTree, Scenario, TreeSpec};
+use std::collections::BTreeMap;
 
 /// What every stage is handed.
 pub struct StageContext<'a, M: Model> {
@@ -117,7 +118,7 @@ pub fn jtable_stage<M: Model>(cx: &StageContext<'_, M>, out: &mut RunOutput, rec
     let mut tables: Vec<_> =
         inputs.iter().zip(rows.chunks(cells.max(1))).map(|(input, rows)| assemble_jtable(input, rows.to_vec())).collect();
     drop(inputs);
-    let Some(mut transitions) = refine_tables(cx, &out.names, &needed, &out.policies, &mut tables, (estimates, total), rec)? else {
+    let Some(mut transitions) = refine_tables(cx, out, &needed, &mut tables, (estimates, total), rec)? else {
         return Ok(None);
     };
     for (id, table) in needed.into_iter().zip(tables) {
@@ -137,29 +138,14 @@ pub fn jtable_stage<M: Model>(cx: &StageContext<'_, M>, out: &mut RunOutput, rec
 
 /// Trees in parallel (one work unit each), each sequential in its simulations.
 pub fn tree_stage<M: Model>(cx: &StageContext<'_, M>, out: &mut RunOutput, rec: &mut (dyn Recorder + Send)) -> Result<Option<u64>> {
-    let StageContext { model, scenario, theta_grid, progress, units } = *cx;
+    let StageContext { scenario, progress, units, .. } = *cx;
     let tick = |n: u64| progress.advance(n);
     progress.stage("tree", scenario.trees.values().map(|t| u64::from(t.simulations)).sum());
     let trees: Vec<_> = out.names.trees().collect();
     let grown: Option<Vec<(Tree, u64)>> = units.run(Stage::Tree, 0..trees.len(), trees.len(), rec, |i, lane| {
         let tree = trees[i].1;
         let name = &tree.name;
-        let mut rng = crate::rng::Stream::derive(scenario.seed, "plan", &format!("{name}/root"), 0);
-        let input = SearchInput {
-            model,
-            name,
-            spec: &tree.spec,
-            prior: &scenario.theta.prior,
-            theta_grid,
-            jtables: tree.set.iter().map(|p| &out.jtables[p]).collect(),
-            rollout: match tree.leaf {
-                Leaf::Bayes => None,
-                Leaf::Rollout { policy, step_cap } => Some((&out.policies[&policy], step_cap)),
-            },
-            root: model.initial(scenario.evaluation.start, 0.0, &mut rng),
-            seed: scenario.seed,
-            tick: &tick,
-        };
+        let input = search_input(cx, tree, tree.set.iter().map(|p| &out.jtables[p]).collect(), &out.policies, &tick);
         let (grown, n) = search(&input, lane);
         let topic = Topic::node(name);
         for node in grown.nodes() {
@@ -172,16 +158,51 @@ pub fn tree_stage<M: Model>(cx: &StageContext<'_, M>, out: &mut RunOutput, rec: 
     let Some(grown) = grown else { return Ok(None) };
     let ids: Vec<_> = trees.iter().map(|(id, _)| *id).collect();
     let mut transitions = 0;
-    for (id, (mut tree, n)) in ids.into_iter().zip(grown) {
+    for (id, (tree, n)) in ids.into_iter().zip(grown) {
         transitions += n;
-        // A unit read back from file carries no pooled prior weight (see `Tree::dirichlet_pooled`).
-        tree.dirichlet_pooled = out.names.tree_of(id).spec.dirichlet_pooled;
+        let tree = with_spec_weights(tree, &out.names.tree_of(id).spec);
         let stage = format!("tree/{}", out.names.tree_of(id).name);
         note_digest(rec, out, &stage, codec::digest(&tree));
         out.trees.insert(id, tree);
     }
     rec.boundary();
     Ok(Some(transitions))
+}
+
+/// What a search of `tree` reads: the scenario's prior and θ grid, the given J tables of its set,
+/// its rollout policy for a rollout leaf, and the root every tree of the run starts from (the
+/// evaluation's start, from the stream (seed, "plan", "<tree>/root", 0)).
+pub(super) fn search_input<'a, M: Model>(
+    cx: &StageContext<'a, M>,
+    tree: &'a ResolvedTree,
+    jtables: Vec<&'a JTable>,
+    policies: &'a BTreeMap<PolicyId, Policy>,
+    tick: crate::learn::Tick<'a>,
+) -> SearchInput<'a, M> {
+    let StageContext { model, scenario, theta_grid, .. } = *cx;
+    let mut rng = crate::rng::Stream::derive(scenario.seed, "plan", &format!("{}/root", tree.name), 0);
+    SearchInput {
+        model,
+        name: &tree.name,
+        spec: &tree.spec,
+        prior: &scenario.theta.prior,
+        theta_grid,
+        jtables,
+        rollout: match tree.leaf {
+            Leaf::Bayes => None,
+            Leaf::Rollout { policy, step_cap } => Some((&policies[&policy], step_cap)),
+        },
+        root: model.initial(scenario.evaluation.start, 0.0, &mut rng),
+        seed: scenario.seed,
+        tick,
+    }
+}
+
+/// A searched tree as the stages use it: a unit read back from file carries no pooled prior
+/// weight (see `Tree::dirichlet_pooled`), so it is set from the tree's spec here.
+pub(super) fn with_spec_weights(mut tree: Tree, spec: &TreeSpec) -> Tree {
+    tree.dirichlet_pooled = spec.dirichlet_pooled;
+    tree
 }
 
 /// An evaluation unit's result: its episodes with their handovers (which an episode's own

@@ -103,7 +103,7 @@ impl Controller for Deployed<'_> {
 /// Moves `at` along an observed step: to the child if it is a running node, else off the tree
 /// (`None`). Returns the step when the tree never saw its outcome from the node it left, whose
 /// edge counts still give the step's likelihood.
-fn step_along(tree: &Tree, at: &mut Option<NodeId>, action: u32, outcome: u32) -> Option<(NodeId, Action, Obs)> {
+pub(super) fn step_along(tree: &Tree, at: &mut Option<NodeId>, action: u32, outcome: u32) -> Option<(NodeId, Action, Obs)> {
     let node = (*at)?;
     let (action, outcome) = (Action(action), Obs(outcome));
     let child = tree.child(node, action, outcome);

@@ -9,8 +9,8 @@
 //! adds one visit at a handover state the tree reaches under its θ, and every-visit costs-to-go
 //! along the member's path after it.
 
-use super::deploy::{Deployed, Handoff};
-use super::tree::{Action, NodeId, Obs, ROOT, Tree};
+use super::deploy::{Deployed, Handoff, step_along};
+use super::tree::{Action, NodeId, ROOT, Tree};
 use crate::grid::{self, ThetaGrid};
 use crate::learn::{CellRow, Controller, Policy};
 use crate::model::{Driver, Model, Outcome, Step, simulate};
@@ -89,8 +89,8 @@ impl<M: Model> Driver<M> for ByVisits<'_> {
     fn after(&mut self, step: &Step<'_, M::State>) {
         if self.switched {
             self.visited.push((step.s, step.transition.cost));
-        } else if let Some(node) = self.node {
-            self.node = self.tree.child(node, Action(step.action), Obs(step.outcome)).filter(|c| !self.tree.is_terminal(*c));
+        } else {
+            step_along(self.tree, &mut self.node, step.action, step.outcome);
         }
     }
 }
@@ -155,6 +155,7 @@ mod tests {
     use super::*;
     use crate::learn::PolicySource;
     use crate::plan::line::Line;
+    use crate::plan::tree::Obs;
     use crate::scenario::Condition;
 
     /// A depth-1 tree on [`Line`] whose root tried `step` 3 times (Q 7) and `finish` `finish_n`
