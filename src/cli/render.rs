@@ -7,7 +7,7 @@ use crate::eval::{OnDiscrete, OnState, trajectory};
 use crate::grid::ThetaGrid;
 use crate::log::read_run;
 use crate::model::peg_in_hole::force_feedback;
-use crate::model::{Model, Outcome, PegInHole, PegState};
+use crate::model::{Describe, Model, Outcome, PegInHole, PegState};
 use crate::pipeline::{RunOutput, controller_for};
 use crate::report::{Panel, figure1_svg, write_figure};
 use crate::rng::Stream;
@@ -31,6 +31,10 @@ pub struct RenderArgs {
     /// Where figure1.svg and figure1.png go; default: the run's directory, else runs/render.
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Also print every step of each episode: the action taken, the tip pose, the wrench and the
+    /// state's bins — what a policy saw where it loops.
+    #[arg(long)]
+    trace: bool,
 }
 
 /// One drawn episode.
@@ -79,6 +83,13 @@ pub fn render(args: RenderArgs) -> Result<()> {
             Some(p) => trajectory(&model, *theta, &start, cap, &mut rng, &mut OnState(|x: &PegState| p.act(model.discretize(x)))),
             None => trajectory(&model, *theta, &start, cap, &mut rng, &mut OnState(force_feedback)),
         };
+        if args.trace {
+            let act = |x: &PegState| match &policy {
+                Some(p) => p.act(model.discretize(x)),
+                None => force_feedback(x),
+            };
+            print!("{}", trace_table(&model, *theta, &states, outcome, act));
+        }
         drawn.push(Drawn { row: args.policy.clone(), theta: *theta, states, outcome, handover: None });
     }
     let dir =
@@ -103,6 +114,32 @@ pub fn run_figure1(scenario: &Scenario, out: &RunOutput, dir: &Path) -> Result<(
         }
     }
     write_figure1(&model, &drawn, dir, spec.theta.len())
+}
+
+/// One episode step by step: each state, its bins and the action the policy takes there.
+fn trace_table(model: &PegInHole, theta: f64, states: &[PegState], outcome: Outcome, act: impl Fn(&PegState) -> u32) -> String {
+    let names = model.actions();
+    let mut out = format!(
+        "θ = {:+.2} mm, {} after {} steps\nstep  tip x mm  tip y mm  angle °    fx N    fy N   τ mN·m  bins x y φ fx fy τ  state  action\n",
+        theta * 1e3,
+        outcome.name(),
+        states.len() - 1
+    );
+    for (t, x) in states.iter().enumerate() {
+        let s = model.discretize(x);
+        let bins = model.grid().decode(s).iter().map(|b| b.to_string()).collect::<Vec<_>>().join(" ");
+        let action = if t + 1 < states.len() { names[act(x) as usize] } else { "-" };
+        out.push_str(&format!(
+            "{t:>4}  {:>8.3}  {:>8.3}  {:>7.2}  {:>6.3}  {:>6.3}  {:>7.2}  {bins:>18}  {s:>5}  {action}\n",
+            x.peg[0] * 1e3,
+            x.peg[1] * 1e3,
+            x.peg[2].to_degrees(),
+            x.wrench[0],
+            x.wrench[1],
+            x.wrench[2] * 1e3,
+        ));
+    }
+    out
 }
 
 fn write_figure1(model: &PegInHole, drawn: &[Drawn], dir: &Path, columns: usize) -> Result<()> {

@@ -192,6 +192,29 @@ fn render_draws_figure1_for_three_thetas_and_refuses_other_models() {
 }
 
 #[test]
+fn render_trace_prints_every_step_with_its_bins_and_action() {
+    // The built-in force feedback at θ = −1 mm: first touch at step 2 (0.79 N, torque 3.50 mN·m,
+    // inside the neutral torque bin), four steps left, then down the hole.
+    let dir = std::env::temp_dir().join(format!("tenon-render-trace-{}", std::process::id()));
+    let peg = root().join("scenarios/peg_in_hole.toml");
+    let (code, out, err) = tenon(&["render", peg.to_str().unwrap(), "--theta-mm=-1.0", "--trace", "--out", dir.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("θ = -1.00 mm, goal after 16 steps\n"), "{out}");
+    let rows: Vec<&str> = out.lines().filter(|l| l.starts_with("  ")).collect();
+    assert_eq!(rows.len(), 17, "s0 and one row per step: {out}");
+    assert_eq!(
+        rows[0].split_whitespace().collect::<Vec<_>>(),
+        ["0", "0.250", "1.206", "0.00", "-0.000", "-0.000", "-0.00", "5", "5", "5", "1", "0", "2", "33402", "down"]
+    );
+    assert_eq!(
+        rows[2].split_whitespace().collect::<Vec<_>>(),
+        ["2", "0.250", "-0.007", "0.10", "-0.067", "0.787", "3.50", "5", "5", "5", "1", "1", "2", "33407", "left"]
+    );
+    assert!(rows[16].ends_with("23602  -"), "the last state takes no action: {}", rows[16]);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
 fn a_run_directory_has_one_writer_and_is_replaced_only_with_force() {
     let dir = std::env::temp_dir().join(format!("tenon-cli-rundir-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
