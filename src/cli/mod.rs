@@ -64,6 +64,7 @@ enum Command {
 
 /// Parses the command line, runs the command, and maps errors to the exit-code table.
 pub fn main() -> ExitCode {
+    restore_sigpipe();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Run(args) => run::run(args),
@@ -84,6 +85,17 @@ pub fn main() -> ExitCode {
             eprintln!("error: {e}");
             ExitCode::from(e.exit_code())
         }
+    }
+}
+
+/// Rust ignores SIGPIPE, so a print to a closed pipe (`tenon tree RUN | head`) panics. A command
+/// line tool should end quietly there, as `cat` does: the signal's default action. A run killed
+/// this way leaves its `.part` file, as any kill does.
+fn restore_sigpipe() {
+    #[cfg(unix)]
+    // SAFETY: called first thing in main, before any thread exists; SIG_DFL is a valid handler.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
 }
 

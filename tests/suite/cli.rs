@@ -214,6 +214,26 @@ fn render_trace_prints_every_step_with_its_bins_and_action() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+#[cfg(unix)]
+#[test]
+fn a_closed_stdout_ends_a_command_quietly_by_sigpipe_not_a_panic() {
+    use std::os::unix::process::ExitStatusExt;
+    // The pipe's reader is gone before the child starts, so its first print meets a closed pipe
+    // (as `tenon check … | head` does after head exits).
+    let (reader, writer) = std::io::pipe().unwrap();
+    drop(reader);
+    let path = root().join("scenarios/peg_in_hole.toml");
+    let out = std::process::Command::new(super::common::tenon_bin())
+        .args(["check", path.to_str().unwrap()])
+        .stdout(writer)
+        .stderr(std::process::Stdio::piped())
+        .output()
+        .unwrap();
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert!(!err.contains("panicked"), "{err}");
+    assert_eq!(out.status.signal(), Some(libc::SIGPIPE), "{err}");
+}
+
 #[test]
 fn a_run_directory_has_one_writer_and_is_replaced_only_with_force() {
     let dir = std::env::temp_dir().join(format!("tenon-cli-rundir-{}", std::process::id()));
