@@ -194,7 +194,7 @@ fn render_draws_figure1_for_three_thetas_and_refuses_other_models() {
 #[test]
 fn render_trace_prints_every_step_with_its_bins_and_action() {
     // The built-in force feedback at θ = −1 mm: first touch at step 2 (0.79 N, torque 3.50 mN·m,
-    // inside the neutral torque bin), four steps left, then down the hole.
+    // past the +3 mN·m edge: the side shows), four steps left, then down the hole.
     let dir = std::env::temp_dir().join(format!("tenon-render-trace-{}", std::process::id()));
     let peg = root().join("scenarios/peg_in_hole.toml");
     let (code, out, err) = tenon(&["render", peg.to_str().unwrap(), "--theta-mm=-1.0", "--trace", "--out", dir.to_str().unwrap()]);
@@ -208,7 +208,7 @@ fn render_trace_prints_every_step_with_its_bins_and_action() {
     );
     assert_eq!(
         rows[2].split_whitespace().collect::<Vec<_>>(),
-        ["2", "0.250", "-0.007", "0.10", "-0.067", "0.787", "3.50", "5", "5", "5", "1", "1", "2", "33407", "left"]
+        ["2", "0.250", "-0.007", "0.10", "-0.067", "0.787", "3.50", "5", "5", "5", "1", "1", "3", "33408", "left"]
     );
     assert!(rows[16].ends_with("23602  -"), "the last state takes no action: {}", rows[16]);
     let _ = std::fs::remove_dir_all(&dir);

@@ -201,9 +201,9 @@ fn costs_far_beyond_any_run_are_refused() {
 #[test]
 fn figure_thetas_and_published_rows_must_make_sense() {
     let e = check_broken_in("peg_in_hole", "fig", "theta = [-0.0015, 0.0, 0.0015]", "theta = [-0.0015, 0.0, 0.5]");
-    assert_names(&e, 250, "evaluation.figure1.theta.2", "a θ inside the θ grid");
+    assert_names(&e, 253, "evaluation.figure1.theta.2", "a θ inside the θ grid");
     let e = check_broken_in("peg_in_hole", "pct", "outside_pct = 8.9", "outside_pct = -8.9");
-    assert_names(&e, 256, "evaluation.reference.nominal.outside_pct", "a percentage in [0, 100]");
+    assert_names(&e, 259, "evaluation.reference.nominal.outside_pct", "a percentage in [0, 100]");
 }
 
 #[test]
@@ -248,17 +248,17 @@ fn a_row_evaluated_twice_is_refused() {
 
 #[test]
 fn a_rule_value_that_is_not_an_edge_of_its_axis_is_refused() {
-    let e = check_broken_in("peg_in_hole", "rule-edge", "fy_n = 0.5, torque_n_m = 0.005 }", "fy_n = 0.5, torque_n_m = 0.004 }");
-    assert_names(&e, 148, "fixed_policies.feel.rules.0.above.torque_n_m", "an edge of axis torque_n_m (-0.015, -0.005, 0.005, 0.015)");
-    let e = check_broken_in("peg_in_hole", "rule-axis", "below = { torque_n_m = -0.005 }", "below = { torq_n_m = -0.005 }");
+    let e = check_broken_in("peg_in_hole", "rule-edge", "fy_n = 0.5, torque_n_m = 0.003 }", "fy_n = 0.5, torque_n_m = 0.004 }");
+    assert_names(&e, 151, "fixed_policies.feel.rules.0.above.torque_n_m", "an edge of axis torque_n_m (-0.015, -0.003, 0.003, 0.015)");
+    let e = check_broken_in("peg_in_hole", "rule-axis", "below = { torque_n_m = -0.003 }", "below = { torq_n_m = -0.003 }");
     assert_names(
         &e,
-        149,
+        152,
         "fixed_policies.feel.rules.1.below.torq_n_m",
         "an axis of state_grid (x_m, y_m, angle_rad, fx_n, fy_n, torque_n_m)",
     );
     let e = check_broken_in("peg_in_hole", "rule-action", "{ action = \"left\", above", "{ action = \"leftt\", above");
-    assert_names(&e, 148, "fixed_policies.feel.rules.0.action", "found `leftt`");
+    assert_names(&e, 151, "fixed_policies.feel.rules.0.action", "found `leftt`");
 }
 
 #[test]
