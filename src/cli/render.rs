@@ -74,20 +74,19 @@ pub fn render(args: RenderArgs) -> Result<()> {
             t.trim().parse::<f64>().map(|mm| mm * 1e-3).map_err(|_| Error::Usage(format!("--theta-mm: expected numbers, found `{t}`")))
         })
         .collect::<Result<_>>()?;
+    // The one controller both the episode and its trace read: a stationary policy acts on the
+    // discrete state, the built-in force feedback on the continuous one.
+    let act = |x: &PegState| match &policy {
+        Some(p) => p.act(model.discretize(x)),
+        None => force_feedback(x),
+    };
     let start = model.initial(Initial::Start, 0.0, &mut Stream::derive(scenario.seed, "render", "start", 0));
     let mut drawn = Vec::new();
     for (k, theta) in thetas.iter().enumerate() {
         let mut rng = Stream::derive(scenario.seed, "render", &args.policy, k as u64);
         let cap = scenario.evaluation.step_cap;
-        let (states, outcome) = match &policy {
-            Some(p) => trajectory(&model, *theta, &start, cap, &mut rng, &mut OnState(|x: &PegState| p.act(model.discretize(x)))),
-            None => trajectory(&model, *theta, &start, cap, &mut rng, &mut OnState(force_feedback)),
-        };
+        let (states, outcome) = trajectory(&model, *theta, &start, cap, &mut rng, &mut OnState(&act));
         if args.trace {
-            let act = |x: &PegState| match &policy {
-                Some(p) => p.act(model.discretize(x)),
-                None => force_feedback(x),
-            };
             print!("{}", trace_table(&model, *theta, &states, outcome, act));
         }
         drawn.push(Drawn { row: args.policy.clone(), theta: *theta, states, outcome, handover: None });
