@@ -111,6 +111,11 @@ pub fn load_str_with(text: &str, file: &str, profile: Option<&str>, overrides: &
     })?;
     scenario.profiles.clear();
     validate(&scenario).and_then(|()| check(&scenario)).map_err(|bad| relocate(bad, &overridden).locate_in(file, &index, overrides))?;
+    // Zero refinement rounds is no refinement, and hashes as a scenario without the table: a
+    // profile may only change keys the base sets, so this is how one leaves the base's out.
+    if scenario.jtables.refine.as_ref().is_some_and(|r| r.rounds == 0) {
+        scenario.jtables.refine = None;
+    }
     Ok(scenario)
 }
 

@@ -270,7 +270,8 @@ pub struct JTableSpec {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RefineSpec {
-    /// Pilot searches, each followed by J episodes along its deployment (≥ 1).
+    /// Pilot searches, each followed by J episodes along its deployment. 0 is no refinement
+    /// (a profile's way to leave out the base's; it then hashes as a scenario without the table).
     pub rounds: u32,
     /// J episodes per (tree, member of its set, θ cell) and round.
     pub episodes: u32,

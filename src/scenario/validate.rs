@@ -231,9 +231,12 @@ pub fn validate(s: &Scenario) -> Check {
         return Err(Invalid::at("jtables.fallback_visits", "a finite number ≥ 0 of pseudo-visits", a.to_string()));
     }
     if let Some(refine) = &s.jtables.refine {
-        count("jtables.refine.rounds", refine.rounds, limits::DEPTH)?;
+        // 0 rounds is no refinement: how a profile leaves out the base's (see `load`).
+        if refine.rounds > limits::DEPTH {
+            return Err(Invalid::at("jtables.refine.rounds", format!("a count from 0 to {}", limits::DEPTH), refine.rounds.to_string()));
+        }
         count("jtables.refine.episodes", refine.episodes, limits::EPISODES)?;
-        if a != 0.0 {
+        if refine.rounds > 0 && a != 0.0 {
             // A refined entry joins its new visits to the old by value × visits, the plain mean's sum.
             return Err(Invalid::at("jtables.fallback_visits", "0 when jtables.refine is set", a.to_string()));
         }

@@ -200,10 +200,13 @@ fn costs_far_beyond_any_run_are_refused() {
 
 #[test]
 fn figure_thetas_and_published_rows_must_make_sense() {
+    // Lines found, not pinned: a comment added above them in the scenario moves them.
+    let text = std::fs::read_to_string(root().join("scenarios/peg_in_hole.toml")).unwrap();
+    let line_of = |start: &str| text.lines().position(|l| l.starts_with(start)).expect("the peg scenario has the line") as u32 + 1;
     let e = check_broken_in("peg_in_hole", "fig", "theta = [-0.0015, 0.0, 0.0015]", "theta = [-0.0015, 0.0, 0.5]");
-    assert_names(&e, 253, "evaluation.figure1.theta.2", "a θ inside the θ grid");
+    assert_names(&e, line_of("theta = [-0.0015, 0.0, 0.0015]"), "evaluation.figure1.theta.2", "a θ inside the θ grid");
     let e = check_broken_in("peg_in_hole", "pct", "outside_pct = 8.9", "outside_pct = -8.9");
-    assert_names(&e, 259, "evaluation.reference.nominal.outside_pct", "a percentage in [0, 100]");
+    assert_names(&e, line_of("outside_pct = 8.9"), "evaluation.reference.nominal.outside_pct", "a percentage in [0, 100]");
 }
 
 #[test]
@@ -329,8 +332,8 @@ fn a_bad_override_names_itself_the_field_and_what_was_expected() {
 #[test]
 fn refinement_rounds_must_be_counted_and_need_the_plain_mean() {
     let refine = |body: &str| format!("fallback = \"cap\"\n\n[jtables.refine]\n{body}\n\n[trees.tree-d3]");
-    let e = check_broken("refine-rounds", "fallback = \"cap\"\n\n[trees.tree-d3]", &refine("rounds = 0\nepisodes = 10"));
-    assert_names(&e, 59, "jtables.refine.rounds", "expected a positive count, found 0");
+    let e = check_broken("refine-rounds", "fallback = \"cap\"\n\n[trees.tree-d3]", &refine("rounds = 101\nepisodes = 10"));
+    assert_names(&e, 59, "jtables.refine.rounds", "expected a count from 0 to 100, found 101");
     let e = check_broken("refine-typo", "fallback = \"cap\"\n\n[trees.tree-d3]", &refine("rounds = 1\nepisode = 10"));
     assert_names(&e, 60, "jtables.refine.episode", "expected one of `rounds`, `episodes`, `follow`");
     let e = check_broken(
