@@ -87,3 +87,22 @@ fn refined_tables_do_not_depend_on_the_thread_count() {
     assert_eq!(one, digests(2));
     assert_ne!(one["jtable/robust"], run(&scenario("chain", Some("ci"))).digests["jtable/robust"]);
 }
+
+/// The peg scenario refines in its base and switches it off in `ci` and `quick` with
+/// `rounds = 0`: those profiles must resolve, and hash, as if the table were not there (so
+/// their goldens and published digests do not move with the paper profile's refinement).
+#[test]
+fn zero_rounds_in_a_profile_is_the_scenario_without_refinement() {
+    let text = std::fs::read_to_string(super::common::root().join("scenarios/peg_in_hole.toml")).unwrap();
+    let load = |text: &str, profile| tenon::load_scenario_str(text, "peg_in_hole.toml", Some(profile)).unwrap();
+    let paper = load(&text, "paper");
+    assert!(paper.jtables.refine.as_ref().is_some_and(|r| r.rounds > 0), "the paper profile refines");
+    let table = text.find("[jtables.refine]").expect("the base sets a refinement");
+    let end = table + text[table..].find("\n\n").unwrap();
+    let without = format!("{}{}", &text[..table], &text[end + 1..]).replace("jtables.refine.rounds = 0", "");
+    for profile in ["ci", "quick"] {
+        let off = load(&text, profile);
+        assert_eq!(off.jtables.refine, None, "{profile}");
+        assert_eq!(off.digest(), load(&without, profile).digest(), "{profile}: zero rounds hashes as no table");
+    }
+}
