@@ -89,6 +89,9 @@ fn text(name: &str, nodes: &[NodeView]) -> String {
                 "{indent}    leaf picks {} (expected J {:.4}, behind {:.1} posterior-weighted J visits)",
                 leaf.policy, leaf.value, leaf.visits
             );
+            let members: Vec<String> =
+                leaf.members.iter().map(|m| format!("{} {:.4} ({:.1} visits)", m.policy, m.value, m.visits)).collect();
+            let _ = writeln!(s, "{indent}    J by member: {}", members.join(", "));
         }
     }
     s

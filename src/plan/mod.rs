@@ -11,7 +11,7 @@ mod search;
 mod tree;
 
 pub use deploy::{Deployed, Handoff, Replanner};
-pub use posterior::{LeafChoice, best_policy, posterior, weighted_visits};
+pub use posterior::{LeafChoice, best_policy, expected_j, posterior, weighted_visits};
 pub use refine::{RefineInput, refine_cell};
 pub use search::{SearchInput, search};
 pub use tree::{Action, EdgeRecord, NO_ACTION, NodeId, NodeRecord, Obs, ROOT, Tree};

@@ -91,12 +91,17 @@ pub struct LeafChoice {
 pub fn best_policy(belief: &[f64], jtables: &[&JTable], s: u32) -> LeafChoice {
     let mut best = LeafChoice { value: f64::INFINITY, policy: 0 };
     for (k, j) in jtables.iter().enumerate() {
-        let value: f64 = belief.iter().enumerate().map(|(i, b)| b * j.get(i, s)).sum();
+        let value = expected_j(belief, j, s);
         if value < best.value {
             best = LeafChoice { value, policy: k };
         }
     }
     best
+}
+
+/// Σ_i belief_i · J[i][s]: one policy's value at s under the belief, summed in cell order.
+pub fn expected_j(belief: &[f64], j: &JTable, s: u32) -> f64 {
+    belief.iter().enumerate().map(|(i, b)| b * j.get(i, s)).sum()
 }
 
 /// Σ_i belief_i · n_i(s): the J visits behind a policy's value at s, as the belief weighs them.

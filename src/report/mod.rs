@@ -30,4 +30,4 @@ pub use png::png_of;
 pub use run_dir::{LOCK_FILE, RUN_FILES, RunDir, UNITS_DIR};
 pub use shape::shape_targets;
 pub use table1::{TableRow, learner_of, table1, timings_md};
-pub use tree_view::{ActionView, CellView, LeafView, LoggedTree, NodeView, Selection};
+pub use tree_view::{ActionView, CellView, LeafView, LoggedTree, MemberJ, NodeView, Selection};

@@ -8,7 +8,7 @@ use crate::grid::ThetaGrid;
 use crate::learn::JTable;
 use crate::log::RunLog;
 use crate::model::{Describe, outcome_label};
-use crate::plan::{Action, NodeId, ROOT, Tree, best_policy, posterior, weighted_visits};
+use crate::plan::{Action, NodeId, ROOT, Tree, best_policy, expected_j, posterior, weighted_visits};
 use crate::scenario::{Leaf, Names, Scenario};
 use serde::Serialize;
 
@@ -34,6 +34,17 @@ pub struct CellView {
 /// be a lucky mean (the winner's curse, docs/calibration.md issue 10 step 3).
 #[derive(Clone, Debug, Serialize)]
 pub struct LeafView {
+    pub policy: String,
+    pub value: f64,
+    pub visits: f64,
+    /// Every member of M at the node, in the set's order: what the pick won against (a slow
+    /// member that wins by a hair, or against a member J never saw here, shows only in these).
+    pub members: Vec<MemberJ>,
+}
+
+/// One member of M at a leaf: its posterior-weighted J and the J visits behind it.
+#[derive(Clone, Debug, Serialize)]
+pub struct MemberJ {
     pub policy: String,
     pub value: f64,
     pub visits: f64,
@@ -134,8 +145,14 @@ impl LoggedTree {
         let refs: Vec<&JTable> = self.jtables.iter().collect();
         let s = self.tree.outcome[node.index()].0;
         let choice = best_policy(belief, &refs, s);
-        let visits = weighted_visits(belief, refs[choice.policy], s);
-        Some(LeafView { policy: self.set[choice.policy].clone(), value: choice.value, visits })
+        let members: Vec<MemberJ> = self
+            .set
+            .iter()
+            .zip(&refs)
+            .map(|(policy, j)| MemberJ { policy: policy.clone(), value: expected_j(belief, j, s), visits: weighted_visits(belief, j, s) })
+            .collect();
+        let visits = members[choice.policy].visits;
+        Some(LeafView { policy: self.set[choice.policy].clone(), value: choice.value, visits, members })
     }
 
     /// The selected nodes, described, in display order.

@@ -98,6 +98,17 @@ fn tree_json_shows_visits_q_and_a_posterior_that_sums_to_one() {
     assert_eq!(node["leaf"]["policy"], "open-right");
     // Both tiger cells have mass there, and J's episodes pass through this state in each.
     assert!(node["leaf"]["visits"].as_f64().unwrap() > 0.0, "{node}");
+    // Every member's J is shown, in the set's order, and the pick is the least of them.
+    let members = node["leaf"]["members"].as_array().unwrap();
+    let values: Vec<f64> = members.iter().map(|m| m["value"].as_f64().unwrap()).collect();
+    let least = values.iter().copied().fold(f64::INFINITY, f64::min);
+    assert_eq!(node["leaf"]["value"].as_f64().unwrap(), least, "{node}");
+    let picked = members.iter().find(|m| m["policy"] == "open-right").unwrap();
+    assert_eq!(picked["value"], node["leaf"]["value"], "{node}");
+    assert_eq!(picked["visits"], node["leaf"]["visits"], "{node}");
+    let (code, text, _) = tenon(&["tree", run.to_str().unwrap(), "--tree", "tree-d3", "--path", "listen,heard-left", "--depth", "0"]);
+    assert_eq!(code, 0);
+    assert!(text.contains("J by member: ") && text.contains("open-right "), "{text}");
 }
 
 #[test]
