@@ -58,6 +58,14 @@ fn count(path: &str, value: u32, max: u32) -> Check {
     Ok(())
 }
 
+/// A count from 0 to `max`, for the keys where 0 switches a feature off.
+fn count_or_zero(path: &str, value: u32, max: u32) -> Check {
+    if value > max {
+        return Err(Invalid::at(path, format!("a count from 0 to {max}"), value.to_string()));
+    }
+    Ok(())
+}
+
 fn probability(path: &str, value: f64) -> Check {
     if !(0.0..=1.0).contains(&value) {
         return Err(Invalid::at(path, "a probability in [0, 1]", value.to_string()));
@@ -232,9 +240,7 @@ pub fn validate(s: &Scenario) -> Check {
     }
     if let Some(refine) = &s.jtables.refine {
         // 0 rounds is no refinement: how a profile leaves out the base's (see `load`).
-        if refine.rounds > limits::DEPTH {
-            return Err(Invalid::at("jtables.refine.rounds", format!("a count from 0 to {}", limits::DEPTH), refine.rounds.to_string()));
-        }
+        count_or_zero("jtables.refine.rounds", refine.rounds, limits::DEPTH)?;
         count("jtables.refine.episodes", refine.episodes, limits::EPISODES)?;
         if refine.rounds > 0 && a != 0.0 {
             // A refined entry joins its new visits to the old by value × visits, the plain mean's sum.
