@@ -11,7 +11,7 @@ use crate::learn::{JTable, Policy, rollout};
 use crate::model::{Model, Outcome, observe};
 use crate::record::{RecordExt, Recorder, SimulationRecord, Topic};
 use crate::rng::Stream;
-use crate::scenario::{Condition, Prior, TreeSpec};
+use crate::scenario::{Backup, Condition, Prior, TreeSpec};
 use rayon::prelude::*;
 
 /// Everything a search reads. Building it computes nothing (construction is cheap; `search` runs).
@@ -130,6 +130,12 @@ enum LeafState<S> {
 /// so a flush (a closed MCAP chunk) after each would cost more than the search.
 const SIMULATIONS_PER_FLUSH: u32 = 1024;
 
+/// The least Q over `node`'s tried actions (it has one: the backup just updated it).
+fn best_tried_q(tree: &Tree, node: NodeId) -> f64 {
+    let e = tree.edge(node, Action(0));
+    (e..e + tree.actions as usize).filter(|&i| tree.edge_n[i] > 0).map(|i| tree.edge_q[i]).fold(f64::INFINITY, f64::min)
+}
+
 /// Simulation `k` from the root to its leaf: θ from b0 on the stream (seed, "plan", name, k),
 /// UCT with the pending visits, outcomes counted under θ's cell as they happen.
 fn descend<M: Model>(input: &SearchInput<'_, M>, tree: &mut Tree, pending: &Pending, k: u32, transitions: &mut u64) -> Descent<M::State> {
@@ -231,12 +237,18 @@ pub fn search<M: Model>(input: &SearchInput<'_, M>, rec: &mut impl Recorder) -> 
             if k % SIMULATIONS_PER_FLUSH == SIMULATIONS_PER_FLUSH - 1 {
                 (input.tick)(u64::from(SIMULATIONS_PER_FLUSH));
             }
-            let mut total = leaf;
+            // `total` is the sampled cost-to-go (logged, and the batch's virtual loss); `to_go`
+            // what each edge receives, the same sums under the mean backup.
+            let (mut total, mut to_go) = (leaf, leaf);
             for (n, u, cost, _) in path.iter().rev() {
                 total += cost;
+                to_go += cost;
                 let e = tree.edge(*n, *u);
                 tree.edge_n[e] += 1;
-                tree.edge_q[e] += (total - tree.edge_q[e]) / f64::from(tree.edge_n[e]);
+                tree.edge_q[e] += (to_go - tree.edge_q[e]) / f64::from(tree.edge_n[e]);
+                if spec.backup == Backup::Best {
+                    to_go = best_tried_q(&tree, *n);
+                }
             }
             pending.loss = pending.loss.max(total);
             rec.record_with(&topic, || SimulationRecord {
@@ -380,6 +392,7 @@ mod tests {
             condition: Condition::History,
             leaf: LeafSpec::Bayes,
             batch: 1,
+            backup: Backup::Mean,
         }
     }
 
@@ -458,6 +471,24 @@ mod tests {
         // Steps: 1 + 1 + 2 + 2 + 2; the Bayesian leaf simulates none.
         assert_eq!(transitions, 8);
         assert_eq!(ticks.load(Ordering::Relaxed), 5);
+    }
+
+    #[test]
+    fn the_best_backup_passes_the_childs_best_q_up_the_path() {
+        let (prior, grid) = one_cell();
+        let j =
+            JTable { policy: "p".into(), cells: 1, states: 2, value: vec![100.0, 2.0], visits: vec![1, 1], fallback: 0.0, transitions: 0 };
+        let spec = TreeSpec { backup: Backup::Best, ..spec(2, 5, 0.0) };
+        let (tree, _, buffer) = grow(&spec, (&prior, &grid), vec![&j], None, 7, &|_| {});
+        // The five simulations of the mean backup's test choose the same paths; they log the
+        // same sampled totals. What differs is what the root's u0 receives:
+        // k = 0: 3 (n 1, q 3). k = 2: (1, u0) q 4, node 1's best 4, root gets 1 + 4: q 4.
+        // k = 3: (1, u1) q 6, node 1's best min(4, 6) = 4: root gets 5, not 7: q = 4 + 1/3.
+        // k = 4: (1, u0) q 4, best 4: root gets 5: q = 13/3 + (5 − 13/3)/4 = 4.5.
+        assert_eq!(simulations(&buffer), five_on_the_line());
+        assert_eq!(tree.edge_n, vec![4, 1, 2, 1, 0, 0, 0, 0, 0, 0]);
+        assert!((tree.edge_q[0] - 4.5).abs() < 1e-12, "{}", tree.edge_q[0]);
+        assert_eq!(tree.edge_q[1..4], [6.0, 4.0, 6.0]);
     }
 
     #[test]

@@ -354,6 +354,28 @@ pub struct TreeSpec {
     /// search; it is left out of the canonical form, so scenarios without the key hash as before.
     #[serde(default = "one", skip_serializing_if = "is_one")]
     pub batch: u32,
+    /// What a simulation backs up into the edges of its path. `mean`, the default (left out of
+    /// the canonical form), is UCT's running mean of the sampled cost-to-go, as in the paper.
+    /// `best` backs up, above the path's last edge, the edge's cost plus the child's best Q over
+    /// its tried actions at that moment: a branch whose first samples met bad continuations is
+    /// valued by its best continuation once one is found, not by the mean over the exploration
+    /// (issue 10: p4-M2's root prices `down` at Q 2,191 as the mean over 91 visits, while
+    /// continuations below it are valued ≈ 18, and so sends 199,858 simulations to a no-op).
+    #[serde(default, skip_serializing_if = "is_mean")]
+    pub backup: Backup,
+}
+
+/// See [`TreeSpec::backup`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Backup {
+    #[default]
+    Mean,
+    Best,
+}
+
+fn is_mean(b: &Backup) -> bool {
+    *b == Backup::Mean
 }
 
 fn one() -> u32 {
