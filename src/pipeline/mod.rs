@@ -23,7 +23,7 @@ use crate::record::{DigestRecord, Message, NullRecorder, RecordExt, Recorder, St
 use crate::scenario::{Leaf, Names, PolicyId, ResolvedTree, Row, Scenario, TreeId};
 pub use stages::{EVAL_UNIT_EPISODES, StageContext};
 use std::collections::BTreeMap;
-pub use units::{Discard, Shard, UnitPlan, UnitTimes};
+pub use units::{Discard, Shard, UnitPlan, UnitTimes, UnitsOf};
 
 /// Everything a run produced, keyed by the scenario's resolved ids.
 #[derive(Debug)]

@@ -1,17 +1,18 @@
 //! The J stage's refinement rounds (`jtables.refine`): pilot searches on the J tables so far, then
 //! J episodes along each pilot's deployment for every member of its set ([`refine_cell`]),
 //! joined to the tables. Every pilot and every (member, θ cell) is a work unit of the J stage,
-//! numbered after the stage's first (estimate) units, round by round.
+//! numbered after the stage's first (estimate) units, round by round. A round reads every unit
+//! before it, so no shard of the J stage owns these units: its merge computes them.
 
 use super::stages::{search_input, with_spec_weights};
-use super::units::UnitPlan;
+use super::units::UnitsOf;
 use super::{RunOutput, StageContext};
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::learn::{CellRow, JTable};
 use crate::model::Model;
-use crate::plan::{RefineInput, Tree, refine_cell, search};
+use crate::plan::{RefineInput, SearchInput, Tree, refine_cell, search};
 use crate::record::{NullRecorder, Recorder, Stage};
-use crate::scenario::{Leaf, Names, PolicyId, RefineSpec, TreeId};
+use crate::scenario::{Leaf, Names, PolicyId, RefineSpec, TreeId, TreeSpec};
 
 /// The units the refinement adds to the J stage: per round, one pilot per Bayesian-leaf tree and
 /// one per (member, θ cell).
@@ -44,16 +45,16 @@ pub fn refine_tables<M: Model>(
     let table_of = |id: &PolicyId| members.iter().position(|m| m == id).expect("every member of a policy set has a J table");
     let mut transitions = 0;
     let mut next = first;
+    let pilot_specs: Vec<TreeSpec> = trees.iter().map(|t| pilot_spec(&names.tree_of(*t).spec, refine)).collect();
     for round in 0..refine.rounds {
-        progress.stage(
-            &format!("jtable pilots, round {}", round + 1),
-            trees.iter().map(|t| u64::from(names.tree_of(*t).spec.simulations)).sum(),
-        );
-        let pilots: Option<Vec<(Tree, u64)>> = units.run(Stage::Jtable, next..next + trees.len(), total, rec, |i, _lane| {
-            let tree = names.tree_of(trees[i - next]);
-            let jtables = tree.set.iter().map(|p| &tables[table_of(p)]).collect();
-            search(&search_input(cx, tree, jtables, policies, &tick), &mut NullRecorder)
-        })?;
+        progress.stage(&format!("jtable pilots, round {}", round + 1), pilot_specs.iter().map(|s| u64::from(s.simulations)).sum());
+        let pilots: Option<Vec<(Tree, u64)>> =
+            units.run(UnitsOf::merge(Stage::Jtable), next..next + trees.len(), total, rec, |i, _lane| {
+                let tree = names.tree_of(trees[i - next]);
+                let jtables = tree.set.iter().map(|p| &tables[table_of(p)]).collect();
+                let input = SearchInput { spec: &pilot_specs[i - next], ..search_input(cx, tree, jtables, policies, &tick) };
+                search(&input, &mut NullRecorder)
+            })?;
         progress.finish_stage();
         next += trees.len();
         let Some(pilots) = pilots else { return Ok(None) };
@@ -83,12 +84,13 @@ pub fn refine_tables<M: Model>(
             })
             .collect();
         progress.stage(&format!("jtable refine, round {}", round + 1), (members.len() * cells) as u64);
-        let rows: Option<Vec<CellRow>> = units.run(Stage::Jtable, next..next + members.len() * cells, total, rec, |i, _lane| {
-            let j = i - next;
-            let row = refine_cell(&inputs[j / cells], j % cells);
-            tick(1);
-            row
-        })?;
+        let rows: Option<Vec<CellRow>> =
+            units.run(UnitsOf::merge(Stage::Jtable), next..next + members.len() * cells, total, rec, |i, _lane| {
+                let j = i - next;
+                let row = refine_cell(&inputs[j / cells], j % cells);
+                tick(1);
+                row
+            })?;
         progress.finish_stage();
         next += members.len() * cells;
         let Some(rows) = rows else { return Ok(None) };
@@ -99,12 +101,7 @@ pub fn refine_tables<M: Model>(
     Ok(Some(transitions))
 }
 
-/// A refinement round reads every earlier unit of the stage, which a shard of it does not have.
-pub fn refuse_sharding(refine: Option<&RefineSpec>, units: &UnitPlan) -> Result<()> {
-    if refine.is_some() && units.shard_stage() == Some(Stage::Jtable) {
-        return Err(Error::Usage(
-            "jtables.refine: the J stage's refinement rounds read all of the stage's earlier units, so the J stage cannot be sharded; shard `tree` or `eval`".into(),
-        ));
-    }
-    Ok(())
+/// A pilot is its tree's own search, with `pilot_simulations` in place of the tree's budget.
+fn pilot_spec(tree: &TreeSpec, refine: &RefineSpec) -> TreeSpec {
+    TreeSpec { simulations: refine.pilot_simulations.unwrap_or(tree.simulations), ..tree.clone() }
 }

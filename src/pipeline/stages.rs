@@ -3,7 +3,7 @@
 //! when this process is a shard of the stage). Parallel work is split into work units by index,
 //! run or read back by the [`UnitPlan`], and its records merged in index order.
 
-use super::refine::{refine_tables, refine_units, refuse_sharding};
+use super::refine::{refine_tables, refine_units};
 use super::units::UnitPlan;
 use super::{Progress, RunOutput, controller_for, note_digest};
 use crate::codec;
@@ -85,7 +85,6 @@ pub fn jtable_stage<M: Model>(cx: &StageContext<'_, M>, out: &mut RunOutput, rec
     let needed = out.names.in_policy_sets();
     let cells = theta_grid.cells();
     let refine = scenario.jtables.refine.as_ref();
-    refuse_sharding(refine, units)?;
     progress.stage("jtable", (needed.len() * cells) as u64);
     let fallbacks: Vec<_> = needed
         .iter()

@@ -5,7 +5,9 @@
 //! a unit found on file is replayed (its records into its lane, its result to the stage) instead
 //! of computed, so a resumed run, a merge of shards and an uninterrupted run hand the recorder the
 //! same calls in the same order and write the same bytes. A shard computes only the units whose
-//! index is its own modulo the shard count, and stops at the end of that stage.
+//! index is its own modulo the shard count, and stops at the end of that stage. Units that read
+//! their stage's earlier units (the J tables' refinement rounds) belong to no shard: the stage's
+//! merge computes them ([`UnitsOf::merge`]).
 //!
 //! A unit file: the magic line `TENONUNIT1`, a JSON header line (scenario digest, stage, index,
 //! unit count, shard, log level), the unit's records as lane events, the result (postcard), and a
@@ -28,6 +30,8 @@ use std::time::Instant;
 const MAGIC: &[u8] = b"TENONUNIT1\n";
 const END: &[u8; 8] = b"TENONEND";
 const TRAILER: u64 = 40;
+/// The `shard` a unit file's header names when the unit is one its stage's merge computes.
+const MERGE: &str = "merge";
 
 /// Shard `k` of `n` (`--shard K/N`, K counted from 0): the units whose index is `k` modulo `n`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -83,6 +87,8 @@ pub struct UnitTimes {
     pub of: usize,
     /// (index, wall seconds) of every finished unit, in index order.
     pub done: Vec<(usize, f64)>,
+    /// The first unit the stage's merge computes, not a shard (it and every later unit), if any.
+    pub merge_from: Option<usize>,
 }
 
 /// The wall seconds of every complete unit file in `dir` (a run's `units/`), by stage: what a
@@ -93,14 +99,49 @@ pub fn times_on_file(dir: &Path) -> Result<BTreeMap<Stage, UnitTimes>> {
         let mut times = UnitTimes::default();
         for path in unit_files(dir, stage) {
             let unit = UnitFile::open(&path)?;
+            let index = unit.header.index as usize;
             times.of = unit.header.units as usize;
-            times.done.push((unit.header.index as usize, unit.wall_s));
+            times.done.push((index, unit.wall_s));
+            if unit.header.shard == MERGE {
+                times.merge_from = Some(times.merge_from.map_or(index, |m: usize| m.min(index)));
+            }
         }
         if !times.done.is_empty() {
             by_stage.insert(stage, times);
         }
     }
     Ok(by_stage)
+}
+
+/// Units of a stage and who computes them when the stage is sharded (a [`Stage`] alone: its shards).
+#[derive(Clone, Copy, Debug)]
+pub struct UnitsOf {
+    stage: Stage,
+    owner: Owner,
+}
+
+impl UnitsOf {
+    /// Units that read the results of their stage's earlier units (the J tables' refinement
+    /// rounds): no shard owns them, so a shard of the stage leaves them and the stage's merge,
+    /// which has every earlier unit, computes the ones not on file.
+    pub fn merge(stage: Stage) -> UnitsOf {
+        UnitsOf { stage, owner: Owner::Merge }
+    }
+}
+
+impl From<Stage> for UnitsOf {
+    fn from(stage: Stage) -> UnitsOf {
+        UnitsOf { stage, owner: Owner::Shards }
+    }
+}
+
+/// Who computes a unit when its stage is sharded.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Owner {
+    /// Shard `index mod N`: the stage's independent units.
+    Shards,
+    /// The stage's merge, once every shard has finished: units that read the stage's earlier ones.
+    Merge,
 }
 
 /// How a run treats its stages' units.
@@ -116,8 +157,8 @@ pub struct UnitPlan {
     /// Stop after this stage (a merge of the stages up to it).
     until: Option<Stage>,
     /// Every unit computed here or read from its file: (stage, index) → (the stage's unit
-    /// count, the unit's wall seconds).
-    times: Mutex<BTreeMap<(Stage, usize), (usize, f64)>>,
+    /// count, the unit's wall seconds, who owns it).
+    times: Mutex<BTreeMap<(Stage, usize), (usize, f64, Owner)>>,
     /// Units read back from their files, and units computed, by this process.
     read: AtomicU64,
     computed: AtomicU64,
@@ -178,10 +219,13 @@ impl UnitPlan {
     /// The wall seconds of each unit seen, by stage, in index order.
     pub fn times(&self) -> BTreeMap<Stage, UnitTimes> {
         let mut by_stage: BTreeMap<Stage, UnitTimes> = BTreeMap::new();
-        for ((stage, i), (of, s)) in self.times.lock().unwrap_or_else(std::sync::PoisonError::into_inner).iter() {
+        for ((stage, i), (of, s, owner)) in self.times.lock().unwrap_or_else(std::sync::PoisonError::into_inner).iter() {
             let stage = by_stage.entry(*stage).or_default();
             stage.of = *of;
             stage.done.push((*i, *s));
+            if *owner == Owner::Merge {
+                stage.merge_from = Some(stage.merge_from.map_or(*i, |m| m.min(*i)));
+            }
         }
         by_stage
     }
@@ -193,10 +237,11 @@ impl UnitPlan {
 
     /// Runs units `indices` of `stage` (of `total` in the stage), each through `compute` or from
     /// its file, their records to `rec` in index order. `None` when this process is a shard of
-    /// `stage` (it computed its share and merges nothing).
+    /// `stage` (it computed its share and merges nothing). A stage's units are its shards'; those
+    /// of [`UnitsOf::merge`] are its merge's.
     pub fn run<U, F>(
         &self,
-        stage: Stage,
+        units: impl Into<UnitsOf>,
         indices: std::ops::Range<usize>,
         total: usize,
         rec: &mut (dyn Recorder + Send),
@@ -206,10 +251,14 @@ impl UnitPlan {
         U: Serialize + DeserializeOwned + Send,
         F: Fn(usize, &mut UnitLane<'_, '_>) -> U + Sync,
     {
+        let UnitsOf { stage, owner } = units.into();
         let shard = match self.shard {
             Some((s, shard)) if s == stage => Some(shard),
             _ => None,
         };
+        if owner == Owner::Merge && shard.is_some() {
+            return Ok(None);
+        }
         let first = indices.start;
         let ordered = Ordered::new(rec, indices.len());
         let results: Vec<Result<Option<U>>> = indices
@@ -225,7 +274,7 @@ impl UnitPlan {
                 {
                     let unit = UnitFile::open(path)?;
                     unit.check(self, stage, i, total, shard)?;
-                    self.note_time(stage, i, total, unit.wall_s);
+                    self.note_time(stage, i, (total, unit.wall_s), owner);
                     self.read.fetch_add(1, Ordering::Relaxed);
                     if shard.is_some() {
                         return Ok(None); // a shard run again keeps what it finished
@@ -235,17 +284,22 @@ impl UnitPlan {
                     }
                     return unit.result().map(Some);
                 }
-                // A merge computes nothing, and a shard builds only on merged stages.
-                if !self.compute || self.shard.is_some_and(|(s, _)| stage < s) {
+                // A merge computes only the units no shard owns, and a shard builds only on merged
+                // stages.
+                if (!self.compute && owner == Owner::Shards) || self.shard.is_some_and(|(s, _)| stage < s) {
                     return Err(self.missing(stage, i, total));
                 }
                 if let Some(path) = &path {
-                    lane.file = Some(UnitWriter::create(path, &self.header(stage, i, total, shard.unwrap_or(Shard::ALL)))?);
+                    let written_by = match owner {
+                        Owner::Shards => shard.unwrap_or(Shard::ALL).to_string(),
+                        Owner::Merge => MERGE.to_string(),
+                    };
+                    lane.file = Some(UnitWriter::create(path, &self.header(stage, i, total, written_by))?);
                 }
                 let clock = Instant::now();
                 let result = compute(i, &mut lane);
                 let wall_s = clock.elapsed().as_secs_f64();
-                self.note_time(stage, i, total, wall_s);
+                self.note_time(stage, i, (total, wall_s), owner);
                 self.computed.fetch_add(1, Ordering::Relaxed);
                 if let Some(writer) = lane.file.take() {
                     writer.finish(&result, wall_s)?;
@@ -263,17 +317,17 @@ impl UnitPlan {
         Ok((!self.stops_after(stage)).then_some(units))
     }
 
-    fn note_time(&self, stage: Stage, index: usize, total: usize, wall_s: f64) {
-        self.times.lock().unwrap_or_else(std::sync::PoisonError::into_inner).insert((stage, index), (total, wall_s));
+    fn note_time(&self, stage: Stage, index: usize, (total, wall_s): (usize, f64), owner: Owner) {
+        self.times.lock().unwrap_or_else(std::sync::PoisonError::into_inner).insert((stage, index), (total, wall_s, owner));
     }
 
-    fn header(&self, stage: Stage, index: usize, total: usize, shard: Shard) -> UnitHeader {
+    fn header(&self, stage: Stage, index: usize, total: usize, shard: String) -> UnitHeader {
         UnitHeader {
             scenario: self.scenario.clone(),
             stage: stage.name().to_string(),
             index: index as u64,
             units: total as u64,
-            shard: shard.to_string(),
+            shard,
             level: self.level.map(|l| l.name().to_string()),
         }
     }
@@ -299,10 +353,9 @@ impl UnitPlan {
     }
 }
 
-/// The shard count the unit files of `stage` were written with, read from any one of them.
+/// The shard count the unit files of `stage` were written with, read from the first a shard wrote.
 fn sharding_of(dir: &Path, stage: Stage) -> Option<u32> {
-    let unit = UnitFile::open(unit_files(dir, stage).first()?).ok()?;
-    Shard::parse(&unit.header.shard).ok().map(|s| s.n)
+    unit_files(dir, stage).iter().find_map(|path| Shard::parse(&UnitFile::open(path).ok()?.header.shard).ok().map(|s| s.n))
 }
 
 /// The complete unit files of `stage` in `dir`, in index order.
@@ -319,7 +372,7 @@ fn unit_files(dir: &Path, stage: Stage) -> Vec<PathBuf> {
 pub fn check_sharding(dir: &Path, stage: Stage, shard: Shard) -> Result<()> {
     for path in unit_files(dir, stage) {
         let unit = UnitFile::open(&path)?;
-        if Shard::parse(&unit.header.shard).map(|s| s.n) != Ok(shard.n) {
+        if unit.header.shard != MERGE && Shard::parse(&unit.header.shard).map(|s| s.n) != Ok(shard.n) {
             return Err(Error::Usage(format!(
                 "{}: written by shard {} but this is shard {shard}: the stage is already sharded another way (duplicate units); use N = {} or remove {}",
                 path.display(),

@@ -1,7 +1,8 @@
 //! How long a run would take on N machines, from its work units' measured wall times: stages
 //! run one after another (each waits for the merge of the one before), and within a stage a unit
 //! goes to shard `index mod N`, as `tenon run --shard K/N` assigns it, so a stage lasts as long
-//! as its busiest shard. Merges and reading units back are left out (they are not measured here).
+//! as its busiest shard; the units its merge computes (the J tables' refinement rounds) follow
+//! in full on one machine. Reading units back is left out (it is not measured here).
 
 use crate::pipeline::UnitTimes;
 use crate::record::Stage;
@@ -22,6 +23,13 @@ pub fn stage_on(done: &[(usize, f64)], n: u32) -> f64 {
     shards.into_iter().fold(0.0, f64::max)
 }
 
+/// The stage's length on `n` machines: its busiest shard, then the units its merge computes.
+pub fn stage_times_on(times: &UnitTimes, n: u32) -> f64 {
+    let merge_from = times.merge_from.unwrap_or(usize::MAX);
+    let (merged, sharded): (Vec<(usize, f64)>, Vec<(usize, f64)>) = times.done.iter().partition(|(i, _)| *i >= merge_from);
+    stage_on(&sharded, n) + merged.iter().map(|(_, t)| t).sum::<f64>()
+}
+
 /// The markdown table of the critical path, a row per stage with units and one column per
 /// machine count, and the run's total; empty when no unit was timed. A stage not finished
 /// shows its units as "done of all" and its columns cover the finished ones only.
@@ -30,7 +38,7 @@ pub fn critical_path_md(unit_times: &BTreeMap<Stage, UnitTimes>) -> String {
         return String::new();
     }
     let mut md = String::from(
-        "\n## Critical path on N machines (from the work units' wall times)\n\nEach unit's wall seconds as measured in this run (units that ran side by side on this machine's threads shared its cores); a stage on N machines lasts as long as its busiest `--shard K/N`.\n\n| stage | units | unit s (sum) | longest unit s |",
+        "\n## Critical path on N machines (from the work units' wall times)\n\nEach unit's wall seconds as measured in this run (units that ran side by side on this machine's threads shared its cores); a stage on N machines lasts as long as its busiest `--shard K/N`, plus the units its merge computes (the J tables' refinement rounds: they read the stage's earlier units).\n\n| stage | units | unit s (sum) | longest unit s |",
     );
     for n in MACHINES {
         let _ = write!(md, " N = {n} s |");
@@ -48,7 +56,7 @@ pub fn critical_path_md(unit_times: &BTreeMap<Stage, UnitTimes>) -> String {
         };
         let _ = write!(md, "| {} | {units} | {:.1} | {:.1} |", stage.name(), walls.sum::<f64>(), longest);
         for (k, n) in MACHINES.iter().enumerate() {
-            let s = stage_on(&times.done, *n);
+            let s = stage_times_on(times, *n);
             totals[k] += s;
             let _ = write!(md, " {s:.1} |");
         }
@@ -73,7 +81,7 @@ mod tests {
         // Shard 0 of 2 takes units 0, 2, 4 (8 s), shard 1 units 1, 3 (2 s).
         assert_eq!(stage_on(&times, 2), 8.0);
         assert_eq!(stage_on(&times, 64), 5.0, "more machines than units: the longest unit");
-        let all = |done: Vec<(usize, f64)>| UnitTimes { of: done.len(), done };
+        let all = |done: Vec<(usize, f64)>| UnitTimes { of: done.len(), done, merge_from: None };
         let md = critical_path_md(&BTreeMap::from([(Stage::Tree, all(times.clone())), (Stage::Learn, all(vec![(0, 3.0)]))]));
         assert!(md.contains("| learn | 1 | 3.0 | 3.0 | 3.0 | 3.0 | 3.0 |"), "{md}");
         assert!(md.contains("| run (stages in sequence) | | | | 13.0 | 8.0 | 8.0 |"), "{md}");
@@ -83,8 +91,20 @@ mod tests {
     #[test]
     fn a_stage_not_finished_counts_its_finished_units_by_their_own_index() {
         // Units 1 and 3 of 4 done: on 2 machines both are shard 1's (1 + 3 s).
-        let md = critical_path_md(&BTreeMap::from([(Stage::Jtable, UnitTimes { of: 4, done: vec![(1, 1.0), (3, 3.0)] })]));
+        let md =
+            critical_path_md(&BTreeMap::from([(Stage::Jtable, UnitTimes { of: 4, done: vec![(1, 1.0), (3, 3.0)], merge_from: None })]));
         assert!(md.contains("| jtable | 2 of 4 | 4.0 | 3.0 | 4.0 | 3.0 | 3.0 |"), "{md}");
         assert_eq!(stage_on(&[(1, 1.0), (3, 3.0)], 2), 4.0);
+    }
+
+    #[test]
+    fn the_units_a_merge_computes_count_in_full_on_any_number_of_machines() {
+        // Units 0–3 go to the shards (1, 2, 3, 4 s), units 4 and 5 (10 s, 20 s) to the merge.
+        let times = UnitTimes { of: 6, done: [1.0, 2.0, 3.0, 4.0, 10.0, 20.0].into_iter().enumerate().collect(), merge_from: Some(4) };
+        assert_eq!(stage_times_on(&times, 1), 40.0);
+        assert_eq!(stage_times_on(&times, 2), 6.0 + 30.0, "shard 1 of 2 takes units 1 and 3");
+        assert_eq!(stage_times_on(&times, 64), 4.0 + 30.0);
+        let md = critical_path_md(&BTreeMap::from([(Stage::Jtable, times)]));
+        assert!(md.contains("| jtable | 6 | 40.0 | 20.0 | 40.0 | 34.0 | 34.0 |"), "{md}");
     }
 }

@@ -282,6 +282,13 @@ pub struct RefineSpec {
     /// entries the next search will lean on, not only the ones this pilot deploys to.
     #[serde(default, skip_serializing_if = "is_deployment")]
     pub follow: Follow,
+    /// Simulations of each pilot search. A pilot only has to show where its tree hands over,
+    /// not choose the deployed action, and its visit shares settle long before the tree's own
+    /// budget is spent, so a fraction of that budget buys most of the refinement for a fraction
+    /// of its cost (issue 11). Absent, the default, is the tree's own `simulations`, and is left
+    /// out of the canonical form: scenarios without it hash as before.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pilot_simulations: Option<u32>,
 }
 
 /// See [`RefineSpec::follow`].

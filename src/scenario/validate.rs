@@ -242,6 +242,9 @@ pub fn validate(s: &Scenario) -> Check {
         // 0 rounds is no refinement: how a profile leaves out the base's (see `load`).
         count_or_zero("jtables.refine.rounds", refine.rounds, limits::DEPTH)?;
         count("jtables.refine.episodes", refine.episodes, limits::EPISODES)?;
+        if let Some(n) = refine.pilot_simulations {
+            count("jtables.refine.pilot_simulations", n, limits::EPISODES)?;
+        }
         if refine.rounds > 0 && a != 0.0 {
             // A refined entry joins its new visits to the old by value × visits, the plain mean's sum.
             return Err(Invalid::at("jtables.fallback_visits", "0 when jtables.refine is set", a.to_string()));

@@ -14,7 +14,7 @@ use tenon::scenario::{Follow, Leaf, RefineSpec};
 
 fn refined(rounds: u32, follow: Follow) -> Scenario {
     let mut s = scenario("chain", Some("ci"));
-    s.jtables.refine = Some(RefineSpec { rounds, episodes: 25, follow });
+    s.jtables.refine = Some(RefineSpec { rounds, episodes: 25, follow, pilot_simulations: None });
     s
 }
 
@@ -74,6 +74,35 @@ fn one_round_joins_episodes_along_the_unrefined_trees_to_the_tables() {
         // the learners' stages cannot.
         assert_eq!(out.digests["learn/robust"], plain.digests["learn/robust"]);
     }
+}
+
+/// `pilot_simulations` is the pilots' budget and nothing else: a round's pilots are then the
+/// trees an unrefined run grows at that budget, while the deployed trees keep their own.
+#[test]
+fn pilots_search_with_their_own_budget_and_the_trees_keep_theirs() {
+    let budget = 3000;
+    let mut small_trees = scenario("chain", Some("ci"));
+    for tree in small_trees.trees.values_mut() {
+        assert!(tree.simulations > budget, "the ci trees search more than the pilots' budget");
+        tree.simulations = budget;
+    }
+    let plain = run(&small_trees);
+    let mut s = refined(1, Follow::Visits);
+    s.jtables.refine.as_mut().unwrap().pilot_simulations = Some(budget);
+    let out = run(&s);
+    let expected = with_model(&s, ByHand { scenario: &s, plain: &plain });
+    for (name, table) in &expected {
+        assert_eq!(out.jtable(name), table, "{name}: the pilots are not the trees at pilot_simulations");
+    }
+    let full = scenario("chain", Some("ci"));
+    for (id, tree) in &out.trees {
+        let name = &out.names.tree_of(*id).name;
+        assert_eq!(tree.visits(tenon::plan::ROOT), full.trees[name].simulations, "{name}: a deployed tree keeps its own budget");
+    }
+    // Left out, the pilots search with the trees' budgets: the scenario of `refined` exactly.
+    let mut same = refined(1, Follow::Visits);
+    same.jtables.refine.as_mut().unwrap().pilot_simulations = None;
+    assert_eq!(same.digest(), refined(1, Follow::Visits).digest());
 }
 
 #[test]

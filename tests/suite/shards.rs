@@ -17,9 +17,10 @@ fn scenario(name: &str) -> String {
     root().join(format!("scenarios/{name}.toml")).to_str().unwrap().to_string()
 }
 
-/// `tenon run SCENARIO --profile ci --out OUT` plus `extra`: (exit code, stdout, stderr).
+/// `tenon run SCENARIO --profile ci --out OUT` plus `extra`: (exit code, stdout, stderr), for
+/// `name` in scenarios/ or a scenario file's path.
 fn run(name: &str, out: &Path, extra: &[&str]) -> (i32, String, String) {
-    let scenario = scenario(name);
+    let scenario = if name.ends_with(".toml") { name.to_string() } else { scenario(name) };
     let mut args = vec!["run", scenario.as_str(), "--profile", "ci", "--out", out.to_str().unwrap()];
     args.extend_from_slice(extra);
     tenon(&args)
@@ -56,6 +57,52 @@ fn sharded_stages_merge_to_the_bytes_of_one_process() {
             let _ = std::fs::remove_dir_all(dir);
         }
     }
+}
+
+/// The J tables' refinement rounds read every earlier unit of their stage, so no J shard owns
+/// them: the shards leave them, `--merge jtable` computes them (its unit files say so, and the
+/// critical path counts them in full), and the run still merges to the bytes of one process.
+#[test]
+fn a_refined_j_stage_shards_its_estimates_and_merges_its_rounds() {
+    let dir = temp("refined");
+    std::fs::create_dir_all(&dir).unwrap();
+    let refined = dir.join("chain-refined.toml");
+    let text = std::fs::read_to_string(scenario("chain")).unwrap();
+    std::fs::write(
+        &refined,
+        format!("{text}\n[jtables.refine]\nrounds = 2\nepisodes = 25\nfollow = \"visits\"\npilot_simulations = 3000\n"),
+    )
+    .unwrap();
+    let refined = refined.to_str().unwrap();
+    let (one, many) = (dir.join("one"), dir.join("many"));
+    ok(run(refined, &one, &["--threads", "2"]));
+    let headers = |out: &Path| -> Vec<String> {
+        let mut files: Vec<_> = std::fs::read_dir(out.join("units/jtable")).unwrap().map(|e| e.unwrap().path()).collect();
+        files.sort();
+        files.iter().map(|f| String::from_utf8_lossy(&std::fs::read(f).unwrap()).lines().nth(1).unwrap().to_string()).collect()
+    };
+    for stage in STAGES {
+        for k in 0..3 {
+            ok(run(refined, &many, &["--stage", stage, "--shard", &format!("{k}/3"), "--threads", "1"]));
+        }
+        if stage == "jtable" {
+            let estimates = headers(&many);
+            assert!(estimates.iter().all(|h| h.contains("/3\"") && !h.contains("\"merge\"")), "{estimates:?}");
+            ok(run(refined, &many, &["--merge", stage]));
+            let all = headers(&many);
+            let merged: Vec<_> = all.iter().filter(|h| h.contains("\"shard\":\"merge\"")).collect();
+            assert_eq!(merged.len() + estimates.len(), all.len(), "{all:?}");
+            assert!(!merged.is_empty(), "the merge computed the refinement's units");
+            let units = ok(tenon(&["units", many.to_str().unwrap()]));
+            assert!(units.contains(&format!("| jtable | {} |", all.len())), "{units}");
+        } else {
+            ok(run(refined, &many, &["--merge", stage]));
+        }
+    }
+    for file in ["run.mcap", "digests.json", "table1.md"] {
+        assert!(std::fs::read(one.join(file)).unwrap() == std::fs::read(many.join(file)).unwrap(), "refined chain: {file} differs");
+    }
+    let _ = std::fs::remove_dir_all(dir);
 }
 
 #[test]
