@@ -135,6 +135,9 @@ impl From<Stage> for UnitsOf {
     }
 }
 
+/// A unit computed or read back: the stage's unit count, the unit's wall seconds, who owns it.
+type UnitSeen = (usize, f64, Owner);
+
 /// Who computes a unit when its stage is sharded.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Owner {
@@ -156,9 +159,8 @@ pub struct UnitPlan {
     compute: bool,
     /// Stop after this stage (a merge of the stages up to it).
     until: Option<Stage>,
-    /// Every unit computed here or read from its file: (stage, index) → (the stage's unit
-    /// count, the unit's wall seconds, who owns it).
-    times: Mutex<BTreeMap<(Stage, usize), (usize, f64, Owner)>>,
+    /// Every unit computed here or read from its file.
+    times: Mutex<BTreeMap<(Stage, usize), UnitSeen>>,
     /// Units read back from their files, and units computed, by this process.
     read: AtomicU64,
     computed: AtomicU64,

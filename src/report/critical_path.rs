@@ -26,8 +26,9 @@ pub fn stage_on(done: &[(usize, f64)], n: u32) -> f64 {
 /// The stage's length on `n` machines: its busiest shard, then the units its merge computes.
 pub fn stage_times_on(times: &UnitTimes, n: u32) -> f64 {
     let merge_from = times.merge_from.unwrap_or(usize::MAX);
-    let (merged, sharded): (Vec<(usize, f64)>, Vec<(usize, f64)>) = times.done.iter().partition(|(i, _)| *i >= merge_from);
-    stage_on(&sharded, n) + merged.iter().map(|(_, t)| t).sum::<f64>()
+    let sharded: Vec<(usize, f64)> = times.done.iter().copied().filter(|(i, _)| *i < merge_from).collect();
+    let merged: f64 = times.done.iter().filter(|(i, _)| *i >= merge_from).map(|(_, t)| t).sum();
+    stage_on(&sharded, n) + merged
 }
 
 /// The markdown table of the critical path, a row per stage with units and one column per
