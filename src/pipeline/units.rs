@@ -91,6 +91,16 @@ pub struct UnitTimes {
     pub merge_from: Option<usize>,
 }
 
+impl UnitTimes {
+    /// Adds finished unit `index`; `by_merge` if its stage's merge, not a shard, owns it.
+    fn add(&mut self, index: usize, wall_s: f64, by_merge: bool) {
+        self.done.push((index, wall_s));
+        if by_merge {
+            self.merge_from = Some(self.merge_from.map_or(index, |m| m.min(index)));
+        }
+    }
+}
+
 /// The wall seconds of every complete unit file in `dir` (a run's `units/`), by stage: what a
 /// running, killed or sharded run has finished so far. A damaged unit file is an error naming it.
 pub fn times_on_file(dir: &Path) -> Result<BTreeMap<Stage, UnitTimes>> {
@@ -99,12 +109,8 @@ pub fn times_on_file(dir: &Path) -> Result<BTreeMap<Stage, UnitTimes>> {
         let mut times = UnitTimes::default();
         for path in unit_files(dir, stage) {
             let unit = UnitFile::open(&path)?;
-            let index = unit.header.index as usize;
             times.of = unit.header.units as usize;
-            times.done.push((index, unit.wall_s));
-            if unit.header.shard == MERGE {
-                times.merge_from = Some(times.merge_from.map_or(index, |m: usize| m.min(index)));
-            }
+            times.add(unit.header.index as usize, unit.wall_s, unit.header.shard == MERGE);
         }
         if !times.done.is_empty() {
             by_stage.insert(stage, times);
@@ -224,10 +230,7 @@ impl UnitPlan {
         for ((stage, i), (of, s, owner)) in self.times.lock().unwrap_or_else(std::sync::PoisonError::into_inner).iter() {
             let stage = by_stage.entry(*stage).or_default();
             stage.of = *of;
-            stage.done.push((*i, *s));
-            if *owner == Owner::Merge {
-                stage.merge_from = Some(stage.merge_from.map_or(*i, |m| m.min(*i)));
-            }
+            stage.add(*i, *s, *owner == Owner::Merge);
         }
         by_stage
     }
