@@ -5,12 +5,17 @@
 //!   the controller the discrete outcome; the terminal check comes right after the transition;
 //! - the episode ends at GOAL (success), OUTSIDE (left S), or after `step_cap` transitions
 //!   without either (over); `steps` counts transitions taken.
+//!
+//! Every row sees the same θ in episode k, so the rows of one episode index run one after
+//! another and share that θ's transitions ([`Taken`]): where two rows take the same action in
+//! the same state (a tree and the policy it hands over to, before they part) the physics runs
+//! once, with the same bits either way.
 
 use super::tally::Tally;
 use crate::grid;
 use crate::lanes::Ordered;
 use crate::learn::{Controller, Handover};
-use crate::model::{Driver, Model, Outcome, Step, simulate};
+use crate::model::{Driver, Model, Outcome, Step, Taken, simulate_with};
 use crate::record::{RecordExt, Recorder, Stage, Topic};
 use crate::rng::Stream;
 use crate::scenario::EvalSpec;
@@ -84,12 +89,13 @@ struct RowTopics {
     transition: Topic,
 }
 
+/// Episode `k` of one row, its repeated transitions answered from `taken` (θ_k's transitions).
 fn run_episode<M: Model, C: Controller>(
     model: &M,
     ctl: &mut C,
     topics: &RowTopics,
     job: &EvalJob<'_>,
-    k: u32,
+    (k, taken): (u32, &mut Taken<M::State>),
     rec: &mut impl Recorder,
 ) -> EpisodeResult {
     let (row, spec, seed) = (topics.episode.name.as_str(), job.spec, job.seed);
@@ -100,7 +106,7 @@ fn run_episode<M: Model, C: Controller>(
     ctl.begin();
     let (ending, spent) = {
         let mut play = Play { ctl: &mut *ctl, rec: &mut *rec, topic: &topics.transition, episode: k, theta, spent: vec![0.0] };
-        (simulate(model, theta, start, spec.step_cap, &mut rng, &mut play), play.spent)
+        (simulate_with(model, theta, start, spec.step_cap, &mut rng, &mut play, taken), play.spent)
     };
     let handover = ctl.handover();
     let switch = match &handover {
@@ -142,48 +148,52 @@ pub struct EvalJob<'a> {
     pub tick: crate::learn::Tick<'a>,
 }
 
-/// Evaluates one row. `controller` builds a fresh controller per job (controllers hold
-/// per-episode state; `begin` resets it). Jobs are index ranges; results and records are merged
-/// in index order.
-pub fn evaluate<M: Model, C: Controller, F: Fn() -> C + Sync>(
+/// Episodes `range` of every row in `rows` (the range's start a multiple of 64, as a work
+/// unit's is), in parallel jobs of 64 episode indices. A job runs episode k of each row in row
+/// order, then episode k + 1: the rows of one index share θ_k's transitions. `controller(r)`
+/// builds a fresh controller for row r (controllers hold per-episode state; `begin` resets it).
+/// Results come back per row in index order; records are merged in job order, each job's
+/// episode by episode and, within one, row by row.
+pub fn evaluate_rows<M: Model, C: Controller, F: Fn(usize) -> C + Sync>(
     model: &M,
-    row: &str,
-    controller: F,
-    job: &EvalJob<'_>,
-    rec: &mut (dyn Recorder + Send),
-) -> EvalOutput {
-    let episodes = evaluate_range(model, row, controller, job, 0..job.spec.episodes, rec);
-    EvalOutput::of(row, episodes, job.bins)
-}
-
-/// Episodes `range` of one row (its start a multiple of 64, as a work unit's is), in parallel
-/// jobs of 64 episodes, results and records merged in index order: the same records, in the
-/// same order, as the whole row's evaluation writes for these episodes.
-pub fn evaluate_range<M: Model, C: Controller, F: Fn() -> C + Sync>(
-    model: &M,
-    row: &str,
+    rows: &[String],
     controller: F,
     job: &EvalJob<'_>,
     range: std::ops::Range<u32>,
     rec: &mut (dyn Recorder + Send),
-) -> Vec<EpisodeResult> {
+) -> Vec<Vec<EpisodeResult>> {
     let (eval, tick) = (job, job.tick);
-    let topics = RowTopics { episode: Topic::episode(Stage::Eval, row), transition: Topic::transition(Stage::Eval, row) };
+    let topics: Vec<RowTopics> = rows
+        .iter()
+        .map(|row| RowTopics { episode: Topic::episode(Stage::Eval, row), transition: Topic::transition(Stage::Eval, row) })
+        .collect();
     let jobs = (range.end - range.start).div_ceil(CHUNK);
     let ordered = Ordered::new(rec, jobs as usize);
-    let chunks: Vec<Vec<EpisodeResult>> = (0..jobs)
+    let chunks: Vec<Vec<Vec<EpisodeResult>>> = (0..jobs)
         .into_par_iter()
         .map(|job| {
-            let mut ctl = controller();
+            let mut controllers: Vec<C> = (0..rows.len()).map(&controller).collect();
             let mut lane = ordered.lane(job as usize);
             let (start, end) = (range.start + job * CHUNK, (range.start + (job + 1) * CHUNK).min(range.end));
-            let results = (start..end).map(|k| run_episode(model, &mut ctl, &topics, eval, k, &mut lane)).collect();
-            tick(u64::from(end - start));
+            let mut results: Vec<Vec<EpisodeResult>> = rows.iter().map(|_| Vec::with_capacity((end - start) as usize)).collect();
+            for k in start..end {
+                let mut taken = Taken::new();
+                for ((ctl, topics), row) in controllers.iter_mut().zip(&topics).zip(&mut results) {
+                    row.push(run_episode(model, ctl, topics, eval, (k, &mut taken), &mut lane));
+                }
+            }
+            tick(u64::from(end - start) * rows.len() as u64);
             results
         })
         .collect();
     drop(ordered);
-    chunks.into_iter().flatten().collect()
+    let mut by_row: Vec<Vec<EpisodeResult>> = rows.iter().map(|_| Vec::with_capacity((range.end - range.start) as usize)).collect();
+    for chunk in chunks {
+        for (row, episodes) in by_row.iter_mut().zip(chunk) {
+            row.extend(episodes);
+        }
+    }
+    by_row
 }
 
 impl EvalOutput {

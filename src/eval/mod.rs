@@ -4,6 +4,6 @@ mod episode;
 mod tally;
 mod trajectory;
 
-pub use episode::{EpisodeResult, EvalJob, EvalOutput, Switch, evaluate, evaluate_range};
+pub use episode::{EpisodeResult, EvalJob, EvalOutput, Switch, evaluate_rows};
 pub use tally::{BinTally, Tally, wilson};
 pub use trajectory::{OnDiscrete, OnState, trajectory};

@@ -161,7 +161,45 @@ pub fn read_run_bytes(bytes: &[u8], path: &Path) -> Result<RunLog> {
     if version == 1 {
         rename_replanner_changes(&mut log);
     }
+    if version <= 2 && eval_rows_together(&mut log.sequence) {
+        log.by_topic.clear();
+        for (i, m) in log.sequence.iter().enumerate() {
+            log.by_topic.entry(m.topic.clone()).or_default().push(i);
+        }
+    }
     Ok(log)
+}
+
+/// Log formats 1 and 2 wrote the evaluation row after row (a row's episodes, then its tally and
+/// digest); format 3 runs the rows of one episode index together and writes them so: episode
+/// by episode, row by row within one, then every row's tally and digest in row order. This puts
+/// an older file's evaluation in format 3's order — its episode and transition records stably
+/// by (episode index, row), the rows ranked as the file first names them (the scenario's order),
+/// then the tallies and digests as they came — so a replay, a diff and the order check read
+/// every format alike. A file whose evaluation records are not one run of records is left as
+/// it is (the order check names what is out of place). Whether anything moved.
+fn eval_rows_together(sequence: &mut Vec<Logged>) -> bool {
+    let of_eval = |m: &Logged| {
+        m.topic.stage == Some(crate::record::Stage::Eval)
+            || (m.topic.kind == Kind::Digest && m.value.get("stage").and_then(|v| v.as_str()).is_some_and(|s| s.starts_with("eval/")))
+    };
+    let (Some(first), Some(last)) = (sequence.iter().position(of_eval), sequence.iter().rposition(of_eval)) else { return false };
+    if !sequence[first..=last].iter().all(of_eval) {
+        return false;
+    }
+    let segment: Vec<Logged> = sequence.drain(first..=last).collect();
+    let mut rows: Vec<&str> = Vec::new();
+    for m in &segment {
+        if m.topic.stage.is_some() && !rows.contains(&m.topic.name.as_str()) {
+            rows.push(&m.topic.name);
+        }
+    }
+    let rank: BTreeMap<String, usize> = rows.iter().enumerate().map(|(i, r)| (r.to_string(), i)).collect();
+    let (mut work, closing): (Vec<Logged>, Vec<Logged>) =
+        segment.into_iter().partition(|m| matches!(m.topic.kind, Kind::Episode | Kind::Transition));
+    work.sort_by_key(|m| (m.value.get("episode").and_then(serde_json::Value::as_u64).unwrap_or(u64::MAX), rank[&m.topic.name]));
+    sequence.splice(first..first, work.into_iter().chain(closing));
+    true
 }
 
 /// Log format 1 wrote a replanner's number of policy changes as `switch_step`; format 2 calls it
@@ -270,5 +308,62 @@ impl RunLog {
             .into_iter()
             .next()
             .ok_or_else(|| Error::Usage(format!("the run has no policy `{name}` (it has: {})", self.names(Kind::Policy).join(", "))))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::record::Stage;
+    use serde_json::json;
+
+    fn logged(topic: Topic, value: serde_json::Value) -> Logged {
+        Logged { topic, offset: 0, value }
+    }
+
+    fn label(m: &Logged) -> String {
+        match m.value.get("episode") {
+            Some(k) => format!("{}:{}:{}", m.topic.path(), k, m.value.get("t").map_or("e".into(), |t| t.to_string())),
+            None => m.value.get("stage").map_or(m.topic.path(), |s| format!("digest {}", s.as_str().unwrap())),
+        }
+    }
+
+    /// A format 2 evaluation (row b's episodes, its tally and digest, then row a's) comes out in
+    /// format 3's order: by episode, then row in the file's order, each episode's transitions
+    /// before its record; then the tallies and digests as they were. Records around it stay.
+    #[test]
+    fn an_older_files_evaluation_is_put_in_the_order_of_rows_run_together() {
+        let row = |name: &str| -> Vec<Logged> {
+            let mut records = Vec::new();
+            for k in 0..2 {
+                records.push(logged(Topic::transition(Stage::Eval, name), json!({"episode": k, "t": 0})));
+                records.push(logged(Topic::episode(Stage::Eval, name), json!({"episode": k})));
+            }
+            records.push(logged(Topic::tally(name), json!({"episodes": 2})));
+            records.push(logged(Topic::digest(), json!({"stage": format!("eval/{name}")})));
+            records
+        };
+        let before = logged(Topic::digest(), json!({"stage": "tree/t"}));
+        let after = logged(Topic::digest(), json!({"stage": "run"}));
+        let mut sequence: Vec<Logged> = std::iter::once(before).chain(row("b")).chain(row("a")).chain([after]).collect();
+        assert!(eval_rows_together(&mut sequence));
+        let labels: Vec<String> = sequence.iter().map(label).collect();
+        let expected = [
+            "digest tree/t",
+            "/eval/b/transition:0:0",
+            "/eval/b/episode:0:e",
+            "/eval/a/transition:0:0",
+            "/eval/a/episode:0:e",
+            "/eval/b/transition:1:0",
+            "/eval/b/episode:1:e",
+            "/eval/a/transition:1:0",
+            "/eval/a/episode:1:e",
+            "/eval/b/summary",
+            "digest eval/b",
+            "/eval/a/summary",
+            "digest eval/a",
+            "digest run",
+        ];
+        assert_eq!(labels, expected);
     }
 }

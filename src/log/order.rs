@@ -62,15 +62,17 @@ impl Units {
     }
 
     /// The place of a record of `stage` about `unit`. Learners, policies and trees are written
-    /// unit by unit with all their digests after the last one; J tables and evaluation rows
-    /// each close with their own digest (a row with its tally first).
+    /// unit by unit with all their digests after the last one; J tables each close with their
+    /// own digest; evaluation rows run together (their episodes interleave, episode by
+    /// episode) and then close one by one, each with its tally and digest.
     fn place(&self, stage: Stage, unit: &str, phase: Phase) -> Option<Place> {
         let rank = 1 + Stage::ALL.iter().position(|s| *s == stage)?;
         let index = *self.0.get(&stage)?.get(unit)?;
-        let phase = phase as usize;
-        Some(match stage {
-            Stage::Learn | Stage::Policy | Stage::Tree => (rank, phase, index),
-            Stage::Jtable | Stage::Eval => (rank, index, phase),
+        Some(match (stage, phase) {
+            (Stage::Learn | Stage::Policy | Stage::Tree, _) => (rank, phase as usize, index),
+            (Stage::Jtable, _) => (rank, index, phase as usize),
+            (Stage::Eval, Phase::Work) => (rank, 0, 0),
+            (Stage::Eval, _) => (rank, 1 + index, phase as usize),
         })
     }
 }

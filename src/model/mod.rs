@@ -12,7 +12,7 @@ pub mod wrist;
 
 pub use chain::Chain;
 pub use peg_in_hole::{PegInHole, PegState};
-pub use simulate::{Driver, Ending, Step, simulate};
+pub use simulate::{Driver, Ending, Step, Taken, simulate, simulate_with};
 pub use tiger::Tiger;
 
 use crate::rng::Stream;
@@ -107,12 +107,13 @@ pub trait Model: Describe {
     /// transition under one θ is a pure function of them that draws nothing from its stream. An
     /// episode runs under one θ, so [`simulate`] answers an `(x, action)` it has already taken
     /// from its own memory: a loop that settles back to the same bits (up, then down to the
-    /// same rest) costs its physics once. `None` (the default): every transition is computed.
+    /// same rest) costs its physics once; the evaluation's rows of one episode index share θ and
+    /// one such memory ([`Taken`]). `None` (the default): every transition is computed.
     fn exact_key(&self, _x: &Self::State, _action: u32) -> Option<ExactKey> {
         None
     }
 
-    /// Counts a transition that an episode answered from its memory (for [`Model::work`]).
+    /// Counts a transition answered from a [`Taken`] memory (for [`Model::work`]).
     fn note_repeat(&self) {}
 
     /// Work done so far by this model instance (zeros for models without physics). For the

@@ -6,6 +6,7 @@
 
 use super::{ExactKey, Model, Outcome, Transition, observe};
 use crate::rng::Stream;
+use std::collections::BTreeMap;
 
 /// One step of an episode, as the loop shows it to its driver.
 pub struct Step<'a, S> {
@@ -41,9 +42,23 @@ pub struct Ending {
 /// Runs one episode from `start` under θ; every draw (the driver's and the model's) comes from
 /// `rng`, in step order.
 pub fn simulate<M: Model>(model: &M, theta: f64, start: M::State, step_cap: u32, rng: &mut Stream, driver: &mut impl Driver<M>) -> Ending {
+    simulate_with(model, theta, start, step_cap, rng, driver, &mut Taken::new())
+}
+
+/// [`simulate`], answering repeated transitions from `taken`, which holds transitions taken
+/// under this same θ (by this episode, or by other episodes that ran under it: the evaluation's
+/// rows of one episode index) and gains this episode's.
+pub fn simulate_with<M: Model>(
+    model: &M,
+    theta: f64,
+    start: M::State,
+    step_cap: u32,
+    rng: &mut Stream,
+    driver: &mut impl Driver<M>,
+    taken: &mut Taken<M::State>,
+) -> Ending {
     let mut x = start;
     let mut cost = 0.0;
-    let mut taken = Taken { transitions: Vec::new() };
     for t in 0..step_cap {
         let s = model.discretize(&x);
         let action = driver.act(model, s, &x, rng);
@@ -59,26 +74,38 @@ pub fn simulate<M: Model>(model: &M, theta: f64, start: M::State, step_cap: u32,
     Ending { cost, steps: step_cap, outcome: Outcome::Running }
 }
 
-/// The transitions an episode has taken, by [`Model::exact_key`]. All of them ran under the
-/// episode's θ, so a repeated key is answered with the same bits the model would compute: the
-/// driver, the stream and the log see exactly what they would have seen. An episode takes at most
-/// its step cap of transitions, so a linear search over them is cheaper than one physics step.
-struct Taken<S> {
-    transitions: Vec<(ExactKey, Transition<S>)>,
+/// Transitions taken under one θ, by [`Model::exact_key`]. A model gives a key only when a
+/// transition reads nothing but (θ, the key's bits) and draws nothing, so a repeated key is
+/// answered with the same bits the model would compute: the driver, the stream and the log see
+/// exactly what they would have seen. It lives as long as its caller keeps it (one episode, or
+/// the evaluation's rows of one episode index) and is never shared between threads or θ values.
+pub struct Taken<S> {
+    transitions: BTreeMap<ExactKey, Transition<S>>,
 }
 
 impl<S: Clone> Taken<S> {
+    /// Nothing taken yet.
+    pub fn new() -> Taken<S> {
+        Taken { transitions: BTreeMap::new() }
+    }
+
     fn transition<M: Model<State = S>>(&mut self, model: &M, theta: f64, x: &S, action: u32, rng: &mut Stream) -> Transition<S> {
         let Some(key) = model.exact_key(x, action) else {
             return model.step(theta, x, action, rng);
         };
-        if let Some((_, seen)) = self.transitions.iter().find(|(k, _)| *k == key) {
+        if let Some(seen) = self.transitions.get(&key) {
             model.note_repeat();
             return seen.clone();
         }
         let fresh = model.step(theta, x, action, rng);
-        self.transitions.push((key, fresh.clone()));
+        self.transitions.insert(key, fresh.clone());
         fresh
+    }
+}
+
+impl<S: Clone> Default for Taken<S> {
+    fn default() -> Taken<S> {
+        Taken::new()
     }
 }
 

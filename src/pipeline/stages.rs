@@ -8,7 +8,7 @@ use super::units::UnitPlan;
 use super::{Progress, RunOutput, controller_for, note_digest};
 use crate::codec;
 use crate::error::Result;
-use crate::eval::{EpisodeResult, EvalJob, EvalOutput, Switch, evaluate_range};
+use crate::eval::{EpisodeResult, EvalJob, EvalOutput, Switch, evaluate_rows};
 use crate::grid::ThetaGrid;
 use crate::learn::{CellRow, JTable, JTableInput, Policy, QFallback, assemble_jtable, estimate_cell, fixed_policy, learn, mirror_policy};
 use crate::model::Model;
@@ -28,9 +28,10 @@ pub struct StageContext<'a, M: Model> {
     pub units: &'a UnitPlan,
 }
 
-/// Episodes in one evaluation work unit: 64 jobs of 64, so a `paper` row of 50,000 is 13 units
-/// and a shard has something to share while each unit still keeps both cores busy.
-pub const EVAL_UNIT_EPISODES: u32 = 64 * 64;
+/// Episode indices in one evaluation work unit, every row: 16 jobs of 64, so a `paper` run
+/// of 50,000 episodes is 49 units and a shard has something to share while each unit still
+/// keeps both cores busy.
+pub const EVAL_UNIT_EPISODES: u32 = 16 * 64;
 
 /// Learners in parallel (one work unit each), each sequential in its episodes.
 pub fn learn_stage<M: Model>(cx: &StageContext<'_, M>, out: &mut RunOutput, rec: &mut (dyn Recorder + Send)) -> Result<Option<u64>> {
@@ -204,51 +205,52 @@ pub(super) fn with_spec_weights(mut tree: Tree, spec: &TreeSpec) -> Tree {
     tree
 }
 
-/// An evaluation unit's result: its episodes with their handovers (which an episode's own
-/// serialisation leaves out of the row's digest).
-type EpisodesWithSwitches = Vec<(EpisodeResult, Option<Switch>)>;
+/// An evaluation unit's result: per row, its episodes with their handovers (which an
+/// episode's own serialisation leaves out of the row's digest).
+type EpisodesWithSwitches = Vec<Vec<(EpisodeResult, Option<Switch>)>>;
 
-/// Evaluation rows in order; each row's episodes in work units of [`EVAL_UNIT_EPISODES`], run in
-/// parallel (and in parallel jobs within a unit).
+/// Evaluation units of [`EVAL_UNIT_EPISODES`] episode indices, every row in each (episode k of
+/// all rows shares θ_k's transitions), run in parallel (and in parallel jobs within a unit);
+/// then each row's tally and digest, in row order.
 pub fn eval_stage<M: Model>(cx: &StageContext<'_, M>, out: &mut RunOutput, rec: &mut (dyn Recorder + Send)) -> Result<Option<u64>> {
     let StageContext { model, scenario, theta_grid, progress, units } = *cx;
     let tick = |n: u64| progress.advance(n);
     let bins = scenario.evaluation.bins.clone().unwrap_or_else(|| theta_grid.edges.clone());
     let spec = &scenario.evaluation;
-    let per_row = spec.episodes.div_ceil(EVAL_UNIT_EPISODES) as usize;
-    let total = per_row * spec.policies.len();
+    let rows = &spec.policies;
+    let blocks = spec.episodes.div_ceil(EVAL_UNIT_EPISODES) as usize;
+    progress.stage("eval", u64::from(spec.episodes) * rows.len() as u64);
+    let job = EvalJob { spec, bins: &bins, seed: scenario.seed, tick: &tick };
+    let done: Option<Vec<EpisodesWithSwitches>> = units.run(Stage::Eval, 0..blocks, blocks, rec, |block, lane| {
+        let block = block as u32;
+        let range = block * EVAL_UNIT_EPISODES..((block + 1) * EVAL_UNIT_EPISODES).min(spec.episodes);
+        let by_row = evaluate_rows(model, rows, |r| controller_for(out, theta_grid, &rows[r]), &job, range, lane);
+        by_row
+            .into_iter()
+            .map(|episodes| {
+                episodes
+                    .into_iter()
+                    .map(|mut e| {
+                        let switch = e.switch.take();
+                        (e, switch)
+                    })
+                    .collect()
+            })
+            .collect()
+    })?;
+    progress.finish_stage();
+    let Some(mut done) = done else { return Ok(None) };
     let mut transitions = 0;
-    let mut rows = Vec::new();
-    for (r, row) in spec.policies.iter().enumerate() {
-        progress.stage(&format!("eval {row}"), u64::from(spec.episodes));
-        let job = EvalJob { spec, bins: &bins, seed: scenario.seed, tick: &tick };
-        let first = r * per_row;
-        let done: Option<Vec<EpisodesWithSwitches>> = units.run(Stage::Eval, first..first + per_row, total, rec, |i, lane| {
-            let block = (i - first) as u32;
-            let range = block * EVAL_UNIT_EPISODES..((block + 1) * EVAL_UNIT_EPISODES).min(spec.episodes);
-            let episodes = evaluate_range(model, row, || controller_for(out, theta_grid, row), &job, range, lane);
-            episodes
-                .into_iter()
-                .map(|mut e| {
-                    let switch = e.switch.take();
-                    (e, switch)
-                })
-                .collect()
-        })?;
-        progress.finish_stage();
-        let Some(done) = done else { continue };
-        let episodes = done.into_iter().flatten().map(|(e, switch)| EpisodeResult { switch, ..e }).collect();
+    for (r, row) in rows.iter().enumerate() {
+        let episodes =
+            done.iter_mut().flat_map(|unit| std::mem::take(&mut unit[r])).map(|(e, switch)| EpisodeResult { switch, ..e }).collect();
         let output = EvalOutput::of(row, episodes, &bins);
         transitions += output.transitions;
         rec.record(&Topic::tally(row), &output.tally);
         note_digest(rec, out, &format!("eval/{row}"), codec::digest(&(&output.episodes, &output.tally)));
         rec.boundary();
-        rows.push(output);
+        out.evals.push(output);
     }
-    if units.stops_after(Stage::Eval) {
-        return Ok(None);
-    }
-    out.evals.extend(rows);
     Ok(Some(transitions))
 }
 

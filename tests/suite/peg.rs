@@ -1,10 +1,14 @@
 //! Calibration acceptance of the peg-in-hole model (issue 3), at the scenario's settings.
 
 use super::common::scenario;
+use tenon::eval::{EvalJob, evaluate_rows};
+use tenon::grid::ThetaGrid;
+use tenon::learn::fixed_policy;
 use tenon::model::peg_in_hole::{DOWN, UP, force_feedback};
 use tenon::model::{Describe, Driver, Model, Outcome, PegInHole, PegState, Step, simulate};
+use tenon::record::NullRecorder;
 use tenon::rng::Stream;
-use tenon::scenario::{Initial, ModelSpec};
+use tenon::scenario::{EvalSpec, Initial, ModelSpec};
 
 fn model() -> PegInHole {
     let s = scenario("peg_in_hole", Some("ci"));
@@ -218,6 +222,40 @@ fn an_episode_answers_a_repeated_transition_with_the_fresh_bits() {
     }
     eprintln!("{repeats} transitions repeated an earlier one of their episode, bit for bit");
     assert!(repeats > 100, "loops on the workpiece come back to the same bits: {repeats} repeats");
+}
+
+/// The evaluation's rows of one episode index share θ's transitions (`evaluate_rows`): every
+/// row's episodes are, bit for bit, those it gets when evaluated alone, and a row that walks
+/// another row's path is answered from the shared memory (the test fails if rows stop sharing).
+/// `feel` and `down` share their way down to the first contact; the third row repeats `feel`.
+#[test]
+fn the_rows_of_one_episode_share_its_transitions_with_the_bits_of_each_row_alone() {
+    let s = scenario("peg_in_hole", Some("ci"));
+    let m = model();
+    let policy = |name: &str| fixed_policy(&m, name, &s.fixed_policies[name], s.state_grid.as_ref());
+    let (feel, down) = (policy("feel"), policy("down"));
+    let rows: Vec<String> = ["feel", "down", "feel-again"].map(String::from).to_vec();
+    let controllers = [&feel, &down, &feel];
+    let spec = EvalSpec { episodes: 128, ..s.evaluation.clone() };
+    let bins = ThetaGrid::of(&s.theta).edges;
+    let job = EvalJob { spec: &spec, bins: &bins, seed: s.seed, tick: &|_| {} };
+    let alone_once = |r: usize| {
+        let before = m.work().remembered;
+        let episodes = evaluate_rows(&m, &rows[r..=r], |_| controllers[r], &job, 0..128, &mut NullRecorder).remove(0);
+        (episodes, m.work().remembered - before)
+    };
+    // A first pass fills the free-space memo, so the counts below differ only by sharing.
+    (0..rows.len()).for_each(|r| drop(alone_once(r)));
+    let (alone, remembered): (Vec<_>, Vec<u64>) = (0..rows.len()).map(alone_once).unzip();
+    let before = m.work().remembered;
+    let together = evaluate_rows(&m, &rows, |r| controllers[r], &job, 0..128, &mut NullRecorder);
+    let shared = m.work().remembered - before - remembered.iter().sum::<u64>();
+    assert_eq!(together, alone, "every row's episodes as when it is evaluated alone");
+    // Every transition the third row computes when alone, it finds in the first row's.
+    let third_fresh_alone = together[2].iter().map(|e| u64::from(e.steps)).sum::<u64>() - remembered[2];
+    assert!(third_fresh_alone > 100, "the third row computes transitions of its own: {third_fresh_alone}");
+    assert!(shared >= third_fresh_alone, "shared {shared}, the third row's own fresh transitions {third_fresh_alone}");
+    eprintln!("{shared} transitions answered by an earlier row of the same episode, bit for bit");
 }
 
 const PINNED_WALK_DIGEST: &str = "59d2b4139ce18abfceb3a45741e2544a9634203e1b001990af1609c94559cc57";
