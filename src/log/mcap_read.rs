@@ -152,7 +152,6 @@ pub fn read_run_bytes(bytes: &[u8], path: &Path) -> Result<RunLog> {
                 let topic = channels[&channel_id].clone();
                 let value: serde_json::Value = serde_json::from_slice(data)
                     .map_err(|e| bad(path, offset, &format!("a JSON message on channel {}", topic.path()), e))?;
-                log.by_topic.entry(topic.clone()).or_default().push(log.sequence.len());
                 log.sequence.push(Logged { topic, offset, value });
             }
             _ => {}
@@ -161,11 +160,12 @@ pub fn read_run_bytes(bytes: &[u8], path: &Path) -> Result<RunLog> {
     if version == 1 {
         rename_replanner_changes(&mut log);
     }
-    if version <= 2 && eval_rows_together(&mut log.sequence) {
-        log.by_topic.clear();
-        for (i, m) in log.sequence.iter().enumerate() {
-            log.by_topic.entry(m.topic.clone()).or_default().push(i);
-        }
+    if version <= 2 {
+        eval_rows_together(&mut log.sequence);
+    }
+    // Indexed once the sequence is in its final order.
+    for (i, m) in log.sequence.iter().enumerate() {
+        log.by_topic.entry(m.topic.clone()).or_default().push(i);
     }
     Ok(log)
 }

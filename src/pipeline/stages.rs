@@ -209,6 +209,12 @@ pub(super) fn with_spec_weights(mut tree: Tree, spec: &TreeSpec) -> Tree {
 /// episode's own serialisation leaves out of the row's digest).
 type EpisodesWithSwitches = Vec<Vec<(EpisodeResult, Option<Switch>)>>;
 
+/// An episode and its handover apart, as a unit file keeps them.
+fn switch_apart(mut episode: EpisodeResult) -> (EpisodeResult, Option<Switch>) {
+    let switch = episode.switch.take();
+    (episode, switch)
+}
+
 /// Evaluation units of [`EVAL_UNIT_EPISODES`] episode indices, every row in each (episode k of
 /// all rows shares θ_k's transitions), run in parallel (and in parallel jobs within a unit);
 /// then each row's tally and digest, in row order.
@@ -225,18 +231,7 @@ pub fn eval_stage<M: Model>(cx: &StageContext<'_, M>, out: &mut RunOutput, rec: 
         let block = block as u32;
         let range = block * EVAL_UNIT_EPISODES..((block + 1) * EVAL_UNIT_EPISODES).min(spec.episodes);
         let by_row = evaluate_rows(model, rows, |r| controller_for(out, theta_grid, &rows[r]), &job, range, lane);
-        by_row
-            .into_iter()
-            .map(|episodes| {
-                episodes
-                    .into_iter()
-                    .map(|mut e| {
-                        let switch = e.switch.take();
-                        (e, switch)
-                    })
-                    .collect()
-            })
-            .collect()
+        by_row.into_iter().map(|episodes| episodes.into_iter().map(switch_apart).collect()).collect()
     })?;
     progress.finish_stage();
     let Some(mut done) = done else { return Ok(None) };
