@@ -65,6 +65,18 @@ impl JTable {
         }
     }
 
+    /// Where `rows` (one [`CellRow`] per cell) hold at least `min` visits of an entry, its value
+    /// becomes their mean alone, Σ / m; every other entry, and every visit count, is left as it
+    /// is (`jtables.refine.replace_from`).
+    pub fn replace_where_visited(&mut self, rows: &[CellRow], min: u32) {
+        let states = self.states as usize;
+        for (cell, (sums, visits, _)) in rows.iter().enumerate() {
+            for s in (0..states).filter(|s| visits[*s] >= min.max(1)) {
+                self.value[cell * states + s] = sums[s] / f64::from(visits[s]);
+            }
+        }
+    }
+
     /// One record per θ cell (`edges` are the θ grid's), as logged.
     pub fn rows(&self, edges: &[f64]) -> Vec<JTableRow> {
         let states = self.states as usize;
@@ -326,6 +338,27 @@ mod tests {
         assert_eq!(table.value, vec![14.0, 3.0, 4.0, F, F, 6.0]);
         assert_eq!(table.visits, vec![5, 2, 1, 0, 0, 4]);
         assert_eq!(table.transitions, 18);
+    }
+
+    #[test]
+    fn entries_visited_often_enough_take_the_refinements_own_mean() {
+        const F: f64 = 1e5;
+        let mut table = JTable {
+            policy: "p".into(),
+            cells: 1,
+            states: 3,
+            value: vec![30.0, 20.0, F],
+            visits: vec![4, 4, 0],
+            fallback: F,
+            transitions: 0,
+        };
+        let rows: Vec<CellRow> = vec![(vec![36.0, 10.0, 9.0], vec![3, 2, 1], 6)];
+        table.join(&rows);
+        table.replace_where_visited(&rows, 2);
+        // s0: 3 visits ≥ 2, so 36 / 3 = 12 (the joined mean was (120 + 36) / 7); s1: 10 / 2 = 5;
+        // s2: 1 visit < 2 keeps the joined 9. Visit counts stay the joined ones.
+        assert_eq!(table.value, vec![12.0, 5.0, 9.0]);
+        assert_eq!(table.visits, vec![7, 6, 1]);
     }
 
     #[test]

@@ -46,6 +46,7 @@ pub fn refine_tables<M: Model>(
     let mut transitions = 0;
     let mut next = first;
     let pilot_specs: Vec<TreeSpec> = trees.iter().map(|t| pilot_spec(&names.tree_of(*t).spec, refine)).collect();
+    let mut refined = Refined::new(refine.replace_from, tables, cells);
     for round in 0..refine.rounds {
         progress.stage(&format!("jtable pilots, round {}", round + 1), pilot_specs.iter().map(|s| u64::from(s.simulations)).sum());
         let pilots: Option<Vec<(Tree, u64)>> =
@@ -94,11 +95,49 @@ pub fn refine_tables<M: Model>(
         progress.finish_stage();
         next += members.len() * cells;
         let Some(rows) = rows else { return Ok(None) };
-        for (table, rows) in tables.iter_mut().zip(rows.chunks(cells.max(1))) {
-            table.join(rows);
-        }
+        refined.add(tables, &rows);
     }
     Ok(Some(transitions))
+}
+
+/// How a round's rows reach the tables. Without `replace_from` each round is joined to the
+/// tables as they stand (the mean over every visit). With it the rounds' rows are summed, and
+/// after each round a table is its estimate joined to all of them, with the entries the rounds
+/// visited `replace_from` times or more set to the rounds' own mean.
+struct Refined {
+    replace_from: u32,
+    cells: usize,
+    estimates: Vec<JTable>,
+    sums: Vec<Vec<CellRow>>,
+}
+
+impl Refined {
+    fn new(replace_from: u32, tables: &[JTable], cells: usize) -> Refined {
+        if replace_from == 0 {
+            return Refined { replace_from, cells, estimates: Vec::new(), sums: Vec::new() };
+        }
+        let empty = |t: &JTable| vec![(vec![0.0; t.states as usize], vec![0; t.states as usize], 0); cells];
+        Refined { replace_from, cells, estimates: tables.to_vec(), sums: tables.iter().map(empty).collect() }
+    }
+
+    /// Adds one round's rows (per table, one per θ cell, in the tables' order).
+    fn add(&mut self, tables: &mut [JTable], rows: &[CellRow]) {
+        let chunks = rows.chunks(self.cells.max(1));
+        if self.replace_from == 0 {
+            tables.iter_mut().zip(chunks).for_each(|(table, rows)| table.join(rows));
+            return;
+        }
+        for (k, (table, rows)) in tables.iter_mut().zip(chunks).enumerate() {
+            for ((sum, visits, transitions), (more_sum, more_visits, more)) in self.sums[k].iter_mut().zip(rows) {
+                sum.iter_mut().zip(more_sum).for_each(|(a, b)| *a += b);
+                visits.iter_mut().zip(more_visits).for_each(|(a, b)| *a += b);
+                *transitions += more;
+            }
+            *table = self.estimates[k].clone();
+            table.join(&self.sums[k]);
+            table.replace_where_visited(&self.sums[k], self.replace_from);
+        }
+    }
 }
 
 /// A pilot is its tree's own search, with `pilot_simulations` in place of the tree's budget.

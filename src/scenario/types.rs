@@ -289,6 +289,14 @@ pub struct RefineSpec {
     /// out of the canonical form: scenarios without it hash as before.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub pilot_simulations: Option<u32>,
+    /// Refinement visits at which an entry takes the refinement's own mean, not the mean over
+    /// its estimate and refinement visits. The estimate reaches a handover state's bin mostly
+    /// from random prefixes, along other continuous states than a tree's; where the trees'
+    /// own paths have visited a bin this often, their costs-to-go alone say what a handover
+    /// there costs (issue 10, node 502's pessimistic J). 0, the default, is the joined mean,
+    /// and is left out of the canonical form: scenarios without it hash as before.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub replace_from: u32,
 }
 
 /// See [`RefineSpec::follow`].

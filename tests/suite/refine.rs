@@ -14,7 +14,7 @@ use tenon::scenario::{Follow, Leaf, RefineSpec};
 
 fn refined(rounds: u32, follow: Follow) -> Scenario {
     let mut s = scenario("chain", Some("ci"));
-    s.jtables.refine = Some(RefineSpec { rounds, episodes: 25, follow, pilot_simulations: None });
+    s.jtables.refine = Some(RefineSpec { rounds, episodes: 25, follow, pilot_simulations: None, replace_from: 0 });
     s
 }
 
