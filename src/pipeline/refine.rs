@@ -4,8 +4,8 @@
 //! numbered after the stage's first (estimate) units, round by round. A round reads every unit
 //! before it, so no shard of the J stage owns these units: its merge computes them.
 
-use super::stages::{search_input, with_spec_weights};
-use super::units::UnitsOf;
+use super::stages::{search_cost, search_input, with_spec_weights};
+use super::units::{UnitsOf, dearest_first};
 use super::{RunOutput, StageContext};
 use crate::error::Result;
 use crate::learn::{CellRow, JTable};
@@ -49,8 +49,10 @@ pub fn refine_tables<M: Model>(
     let mut refined = Refined::new(refine.replace_from, tables, cells);
     for round in 0..refine.rounds {
         progress.stage(&format!("jtable pilots, round {}", round + 1), pilot_specs.iter().map(|s| u64::from(s.simulations)).sum());
+        let costs: Vec<f64> = trees.iter().zip(&pilot_specs).map(|(t, spec)| search_cost(names.tree_of(*t), spec)).collect();
+        let order = dearest_first(next, &costs);
         let pilots: Option<Vec<(Tree, u64)>> =
-            units.run(UnitsOf::merge(Stage::Jtable), next..next + trees.len(), total, rec, |i, _lane| {
+            units.run_in_order(UnitsOf::merge(Stage::Jtable), next..next + trees.len(), order, total, rec, |i, _lane| {
                 let tree = names.tree_of(trees[i - next]);
                 let jtables = tree.set.iter().map(|p| &tables[table_of(p)]).collect();
                 let input = SearchInput { spec: &pilot_specs[i - next], ..search_input(cx, tree, jtables, policies, &tick) };

@@ -4,7 +4,7 @@
 //! run or read back by the [`UnitPlan`], and its records merged in index order.
 
 use super::refine::{refine_tables, refine_units};
-use super::units::UnitPlan;
+use super::units::{UnitPlan, dearest_first};
 use super::{Progress, RunOutput, controller_for, note_digest};
 use crate::codec;
 use crate::error::Result;
@@ -142,7 +142,8 @@ pub fn tree_stage<M: Model>(cx: &StageContext<'_, M>, out: &mut RunOutput, rec: 
     let tick = |n: u64| progress.advance(n);
     progress.stage("tree", scenario.trees.values().map(|t| u64::from(t.simulations)).sum());
     let trees: Vec<_> = out.names.trees().collect();
-    let grown: Option<Vec<(Tree, u64)>> = units.run(Stage::Tree, 0..trees.len(), trees.len(), rec, |i, lane| {
+    let order = dearest_first(0, &trees.iter().map(|(_, t)| search_cost(t, &t.spec)).collect::<Vec<_>>());
+    let grown: Option<Vec<(Tree, u64)>> = units.run_in_order(Stage::Tree, 0..trees.len(), order, trees.len(), rec, |i, lane| {
         let tree = trees[i].1;
         let name = &tree.name;
         let input = search_input(cx, tree, tree.set.iter().map(|p| &out.jtables[p]).collect(), &out.policies, &tick);
@@ -167,6 +168,17 @@ pub fn tree_stage<M: Model>(cx: &StageContext<'_, M>, out: &mut RunOutput, rec: 
     }
     rec.boundary();
     Ok(Some(transitions))
+}
+
+/// A search's expected cost, so that the dearest starts first: its simulations × the steps each
+/// simulates (depth, plus a rollout leaf's cap) × its set's size (at paper size p4-M2's search
+/// takes twice p4-M1's, at the same depth and budget). Only an order: no result depends on it.
+pub(super) fn search_cost(tree: &ResolvedTree, spec: &TreeSpec) -> f64 {
+    let rollout = match tree.leaf {
+        Leaf::Rollout { step_cap, .. } => step_cap,
+        Leaf::Bayes => 0,
+    };
+    f64::from(spec.simulations) * f64::from(spec.depth + rollout) * tree.set.len() as f64
 }
 
 /// What a search of `tree` reads: the scenario's prior and θ grid, the given J tables of its set,

@@ -256,6 +256,29 @@ impl UnitPlan {
         U: Serialize + DeserializeOwned + Send,
         F: Fn(usize, &mut UnitLane<'_, '_>) -> U + Sync,
     {
+        let order = indices.clone().collect();
+        self.run_in_order(units, indices, order, total, rec, compute)
+    }
+
+    /// [`UnitPlan::run`], with the units started in `order` (a permutation of `indices`): each
+    /// thread that comes free takes the next one. Handing the dearest units out first keeps the
+    /// longest from starting last while the other threads idle (the refinement's pilot searches
+    /// take 0.5–127 s each at paper size). Results and records are in index order whatever the
+    /// order, so it changes no byte of output.
+    pub fn run_in_order<U, F>(
+        &self,
+        units: impl Into<UnitsOf>,
+        indices: std::ops::Range<usize>,
+        order: Vec<usize>,
+        total: usize,
+        rec: &mut (dyn Recorder + Send),
+        compute: F,
+    ) -> Result<Option<Vec<U>>>
+    where
+        U: Serialize + DeserializeOwned + Send,
+        F: Fn(usize, &mut UnitLane<'_, '_>) -> U + Sync,
+    {
+        debug_assert!(order.len() == indices.len() && order.iter().all(|i| indices.contains(i)), "order is a permutation of indices");
         let UnitsOf { stage, owner } = units.into();
         let shard = match self.shard {
             Some((s, shard)) if s == stage => Some(shard),
@@ -266,55 +289,54 @@ impl UnitPlan {
         }
         let first = indices.start;
         let ordered = Ordered::new(rec, indices.len());
-        let results: Vec<Result<Option<U>>> = indices
-            .into_par_iter()
-            .map(|i| {
-                let mut lane = UnitLane { lane: ordered.lane(i - first), file: None };
-                if shard.is_some_and(|s| !s.owns(i)) {
-                    return Ok(None);
+        let one = |i: usize| -> Result<Option<U>> {
+            let mut lane = UnitLane { lane: ordered.lane(i - first), file: None };
+            if shard.is_some_and(|s| !s.owns(i)) {
+                return Ok(None);
+            }
+            let path = self.dir.as_ref().map(|d| unit_path(d, stage, i));
+            if let Some(path) = &path
+                && path.exists()
+            {
+                let unit = UnitFile::open(path)?;
+                unit.check(self, stage, i, total, shard)?;
+                self.note_time(stage, i, (total, unit.wall_s), owner);
+                self.read.fetch_add(1, Ordering::Relaxed);
+                if shard.is_some() {
+                    return Ok(None); // a shard run again keeps what it finished
                 }
-                let path = self.dir.as_ref().map(|d| unit_path(d, stage, i));
-                if let Some(path) = &path
-                    && path.exists()
-                {
-                    let unit = UnitFile::open(path)?;
-                    unit.check(self, stage, i, total, shard)?;
-                    self.note_time(stage, i, (total, unit.wall_s), owner);
-                    self.read.fetch_add(1, Ordering::Relaxed);
-                    if shard.is_some() {
-                        return Ok(None); // a shard run again keeps what it finished
-                    }
-                    if lane.wants(Level::Summary) {
-                        unit.replay(&mut lane)?;
-                    }
-                    return unit.result().map(Some);
+                if lane.wants(Level::Summary) {
+                    unit.replay(&mut lane)?;
                 }
-                // A merge computes only the units no shard owns, and a shard builds only on merged
-                // stages.
-                if (!self.compute && owner == Owner::Shards) || self.shard.is_some_and(|(s, _)| stage < s) {
-                    return Err(self.missing(stage, i, total));
-                }
-                if let Some(path) = &path {
-                    let written_by = match owner {
-                        Owner::Shards => shard.unwrap_or(Shard::ALL).to_string(),
-                        Owner::Merge => MERGE.to_string(),
-                    };
-                    lane.file = Some(UnitWriter::create(path, &self.header(stage, i, total, written_by))?);
-                }
-                let clock = Instant::now();
-                let result = compute(i, &mut lane);
-                let wall_s = clock.elapsed().as_secs_f64();
-                self.note_time(stage, i, (total, wall_s), owner);
-                self.computed.fetch_add(1, Ordering::Relaxed);
-                if let Some(writer) = lane.file.take() {
-                    writer.finish(&result, wall_s)?;
-                }
-                Ok((shard.is_none()).then_some(result))
-            })
-            .collect();
+                return unit.result().map(Some);
+            }
+            // A merge computes only the units no shard owns, and a shard builds only on merged
+            // stages.
+            if (!self.compute && owner == Owner::Shards) || self.shard.is_some_and(|(s, _)| stage < s) {
+                return Err(self.missing(stage, i, total));
+            }
+            if let Some(path) = &path {
+                let written_by = match owner {
+                    Owner::Shards => shard.unwrap_or(Shard::ALL).to_string(),
+                    Owner::Merge => MERGE.to_string(),
+                };
+                lane.file = Some(UnitWriter::create(path, &self.header(stage, i, total, written_by))?);
+            }
+            let clock = Instant::now();
+            let result = compute(i, &mut lane);
+            let wall_s = clock.elapsed().as_secs_f64();
+            self.note_time(stage, i, (total, wall_s), owner);
+            self.computed.fetch_add(1, Ordering::Relaxed);
+            if let Some(writer) = lane.file.take() {
+                writer.finish(&result, wall_s)?;
+            }
+            Ok((shard.is_none()).then_some(result))
+        };
+        let mut results: Vec<(usize, Result<Option<U>>)> = order.into_iter().par_bridge().map(|i| (i, one(i))).collect();
         drop(ordered);
+        results.sort_unstable_by_key(|(i, _)| *i);
         let mut units = Vec::with_capacity(results.len());
-        for result in results {
+        for (_, result) in results {
             if let Some(unit) = result? {
                 units.push(unit);
             }
@@ -361,6 +383,14 @@ impl UnitPlan {
 /// The shard count the unit files of `stage` were written with, read from the first a shard wrote.
 fn sharding_of(dir: &Path, stage: Stage) -> Option<u32> {
     unit_files(dir, stage).iter().find_map(|path| Shard::parse(&UnitFile::open(path).ok()?.header.shard).ok().map(|s| s.n))
+}
+
+/// Indices `first..` ordered by `costs` (one per index), the dearest first; equal costs keep
+/// index order. For [`UnitPlan::run_in_order`].
+pub fn dearest_first(first: usize, costs: &[f64]) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..costs.len()).collect();
+    order.sort_by(|a, b| costs[*b].total_cmp(&costs[*a]).then(a.cmp(b)));
+    order.into_iter().map(|k| first + k).collect()
 }
 
 /// The complete unit files of `stage` in `dir`, in index order.
@@ -625,4 +655,15 @@ impl Recorder for Discard {
         self.0.is_some_and(|l| level <= l)
     }
     fn push(&mut self, _message: Message) {}
+}
+
+#[cfg(test)]
+mod tests {
+    use super::dearest_first;
+
+    #[test]
+    fn the_dearest_unit_comes_first_and_equal_costs_keep_index_order() {
+        assert_eq!(dearest_first(48, &[0.5, 43.0, 66.6, 43.0, 127.0]), vec![52, 50, 49, 51, 48]);
+        assert_eq!(dearest_first(0, &[]), Vec::<usize>::new());
+    }
 }
