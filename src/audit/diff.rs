@@ -22,6 +22,15 @@ pub struct KeyChange {
     pub b: Option<String>,
 }
 
+impl KeyChange {
+    /// One side's value as printed. A side without the key leaves it at its default: the
+    /// canonical form omits default-valued keys and absent optional tables, so "not set" would
+    /// read as if the run had no value at all.
+    pub fn show(side: &Option<String>) -> &str {
+        side.as_deref().unwrap_or("(default)")
+    }
+}
+
 #[derive(Clone, Debug, Serialize)]
 pub struct DigestRow {
     pub stage: String,

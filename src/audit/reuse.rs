@@ -3,7 +3,7 @@
 //! varied without re-learning; or only its policies (`--from jtable`), so that J-table settings
 //! can be varied too. Replay of a single stage reads its inputs the same way.
 
-use super::diff::scenario_changes;
+use super::diff::{KeyChange, scenario_changes};
 use super::replay::written_by;
 use crate::error::{Error, Result};
 use crate::learn::{JTable, Policy};
@@ -85,7 +85,7 @@ pub fn upstream(log: &RunLog, file: &str, scenario: &Scenario, first: Stage) -> 
     let upstream_changes: Vec<String> = scenario_changes(&logged, scenario)
         .into_iter()
         .filter(|c| !may_differ(&c.key))
-        .map(|c| format!("{} {} -> {}", c.key, c.a.as_deref().unwrap_or("(none)"), c.b.as_deref().unwrap_or("(none)")))
+        .map(|c| format!("{} {} -> {}", c.key, KeyChange::show(&c.a), KeyChange::show(&c.b)))
         .collect();
     if !upstream_changes.is_empty() {
         return Err(Error::Usage(format!(

@@ -1,7 +1,7 @@
 //! `tenon diff A.mcap B.mcap`: what changed between two runs, as text or JSON.
 
 use super::tree::Format;
-use crate::audit::{RunDiff, diff_runs};
+use crate::audit::{KeyChange, RunDiff, diff_runs};
 use crate::error::{Error, Result};
 use crate::log::read_run;
 use clap::Args;
@@ -46,7 +46,7 @@ fn text(d: &RunDiff) -> String {
     let _ =
         writeln!(s, "scenario: {}", if d.scenario.is_empty() { "same".to_string() } else { format!("{} keys differ", d.scenario.len()) });
     for k in &d.scenario {
-        let _ = writeln!(s, "  {:<40} {} -> {}", k.key, opt(&k.a), opt(&k.b));
+        let _ = writeln!(s, "  {:<40} {} -> {}", k.key, KeyChange::show(&k.a), KeyChange::show(&k.b));
     }
     let same = d.digests.iter().filter(|r| r.same()).count();
     let _ = writeln!(s, "stage digests: {same} same, {} different", d.digests.len() - same);

@@ -245,7 +245,7 @@ fn published_changes(path: &std::path::Path, json: &serde_json::Value, scenario:
         return Ok("another scenario file, profile, seed or --set".into());
     };
     let published = crate::load_scenario_str(text, &format!("{}: scenario_toml", path.display()), None)?;
-    let show = |v: &Option<String>| v.clone().unwrap_or_else(|| "(not set)".into());
+    let show = crate::audit::KeyChange::show;
     let changes: Vec<String> = crate::audit::scenario_changes(&published, scenario)
         .iter()
         .map(|c| format!("{} = {} published, {} here", c.key, show(&c.a), show(&c.b)))

@@ -397,6 +397,15 @@ fn a_published_run_is_reproduced_checked_and_refused_for_another_scenario() {
         "{err}"
     );
     assert!(!other.exists(), "refused before the run directory was made");
+    // A key the published scenario leaves at its default is named as such, not as missing.
+    let best = tmp("best.toml");
+    let text = std::fs::read_to_string(&scenario).unwrap().replacen("[trees.tree-d3]\n", "[trees.tree-d3]\nbackup = \"best\"\n", 1);
+    std::fs::write(&best, text).unwrap();
+    let args = ["run", best.to_str().unwrap(), "--profile", "ci", "--out", other.to_str().unwrap(), "--expect", golden.to_str().unwrap()];
+    let (code, _, err) = tenon(&args);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("1 key(s) differ: trees.tree-d3.backup = (default) published, \"best\" here"), "{err}");
+    let _ = std::fs::remove_file(&best);
     // A golden file without the scenario (published before it was kept) still refuses, unnamed.
     let mut legacy = json.clone();
     legacy.as_object_mut().unwrap().remove("scenario_toml").expect("publish keeps the resolved scenario");
