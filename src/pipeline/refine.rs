@@ -51,13 +51,12 @@ pub fn refine_tables<M: Model>(
         progress.stage(&format!("jtable pilots, round {}", round + 1), pilot_specs.iter().map(|s| u64::from(s.simulations)).sum());
         let costs: Vec<f64> = trees.iter().zip(&pilot_specs).map(|(t, spec)| search_cost(names.tree_of(*t), spec)).collect();
         let order = dearest_first(next, &costs);
-        let pilots: Option<Vec<(Tree, u64)>> =
-            units.run_in_order(UnitsOf::merge(Stage::Jtable), next..next + trees.len(), order, total, rec, |i, _lane| {
-                let tree = names.tree_of(trees[i - next]);
-                let jtables = tree.set.iter().map(|p| &tables[table_of(p)]).collect();
-                let input = SearchInput { spec: &pilot_specs[i - next], ..search_input(cx, tree, jtables, policies, &tick) };
-                search(&input, &mut NullRecorder)
-            })?;
+        let pilots: Option<Vec<(Tree, u64)>> = units.run(UnitsOf::merge(Stage::Jtable), order, total, rec, |i, _lane| {
+            let tree = names.tree_of(trees[i - next]);
+            let jtables = tree.set.iter().map(|p| &tables[table_of(p)]).collect();
+            let input = SearchInput { spec: &pilot_specs[i - next], ..search_input(cx, tree, jtables, policies, &tick) };
+            search(&input, &mut NullRecorder)
+        })?;
         progress.finish_stage();
         next += trees.len();
         let Some(pilots) = pilots else { return Ok(None) };

@@ -143,7 +143,7 @@ pub fn tree_stage<M: Model>(cx: &StageContext<'_, M>, out: &mut RunOutput, rec: 
     progress.stage("tree", scenario.trees.values().map(|t| u64::from(t.simulations)).sum());
     let trees: Vec<_> = out.names.trees().collect();
     let order = dearest_first(0, &trees.iter().map(|(_, t)| search_cost(t, &t.spec)).collect::<Vec<_>>());
-    let grown: Option<Vec<(Tree, u64)>> = units.run_in_order(Stage::Tree, 0..trees.len(), order, trees.len(), rec, |i, lane| {
+    let grown: Option<Vec<(Tree, u64)>> = units.run(Stage::Tree, order, trees.len(), rec, |i, lane| {
         let tree = trees[i].1;
         let name = &tree.name;
         let input = search_input(cx, tree, tree.set.iter().map(|p| &out.jtables[p]).collect(), &out.policies, &tick);

@@ -240,14 +240,18 @@ impl UnitPlan {
         matches!(self.shard, Some((s, _)) if s == stage)
     }
 
-    /// Runs units `indices` of `stage` (of `total` in the stage), each through `compute` or from
-    /// its file, their records to `rec` in index order. `None` when this process is a shard of
-    /// `stage` (it computed its share and merges nothing). A stage's units are its shards'; those
-    /// of [`UnitsOf::merge`] are its merge's.
+    /// Runs units `order` of `stage` (of `total` in the stage), each through `compute` or from
+    /// its file, their records to `rec` in index order. Each thread that comes free takes the
+    /// next unit of the order: a range is index order, [`dearest_first`] hands the longest
+    /// searches out before the short ones, so none starts last while the other threads idle (the
+    /// refinement's pilots take 0.5–127 s each at paper size). Results and records are in index
+    /// order whatever the order, so it changes no byte of output. `None` when this process is a
+    /// shard of `stage` (it computed its share and merges nothing). A stage's units are its
+    /// shards'; those of [`UnitsOf::merge`] are its merge's.
     pub fn run<U, F>(
         &self,
         units: impl Into<UnitsOf>,
-        indices: std::ops::Range<usize>,
+        order: impl Into<UnitOrder>,
         total: usize,
         rec: &mut (dyn Recorder + Send),
         compute: F,
@@ -256,29 +260,7 @@ impl UnitPlan {
         U: Serialize + DeserializeOwned + Send,
         F: Fn(usize, &mut UnitLane<'_, '_>) -> U + Sync,
     {
-        let order = indices.clone().collect();
-        self.run_in_order(units, indices, order, total, rec, compute)
-    }
-
-    /// [`UnitPlan::run`], with the units started in `order` (a permutation of `indices`): each
-    /// thread that comes free takes the next one. Handing the dearest units out first keeps the
-    /// longest from starting last while the other threads idle (the refinement's pilot searches
-    /// take 0.5–127 s each at paper size). Results and records are in index order whatever the
-    /// order, so it changes no byte of output.
-    pub fn run_in_order<U, F>(
-        &self,
-        units: impl Into<UnitsOf>,
-        indices: std::ops::Range<usize>,
-        order: Vec<usize>,
-        total: usize,
-        rec: &mut (dyn Recorder + Send),
-        compute: F,
-    ) -> Result<Option<Vec<U>>>
-    where
-        U: Serialize + DeserializeOwned + Send,
-        F: Fn(usize, &mut UnitLane<'_, '_>) -> U + Sync,
-    {
-        debug_assert!(order.len() == indices.len() && order.iter().all(|i| indices.contains(i)), "order is a permutation of indices");
+        let UnitOrder { indices, order } = order.into();
         let UnitsOf { stage, owner } = units.into();
         let shard = match self.shard {
             Some((s, shard)) if s == stage => Some(shard),
@@ -385,12 +367,25 @@ fn sharding_of(dir: &Path, stage: Stage) -> Option<u32> {
     unit_files(dir, stage).iter().find_map(|path| Shard::parse(&UnitFile::open(path).ok()?.header.shard).ok().map(|s| s.n))
 }
 
-/// Indices `first..` ordered by `costs` (one per index), the dearest first; equal costs keep
-/// index order. For [`UnitPlan::run_in_order`].
-pub fn dearest_first(first: usize, costs: &[f64]) -> Vec<usize> {
+/// The units [`UnitPlan::run`] runs, `indices`, in the order threads take them up.
+pub struct UnitOrder {
+    indices: std::ops::Range<usize>,
+    order: Vec<usize>,
+}
+
+impl From<std::ops::Range<usize>> for UnitOrder {
+    /// Index order.
+    fn from(indices: std::ops::Range<usize>) -> UnitOrder {
+        UnitOrder { order: indices.clone().collect(), indices }
+    }
+}
+
+/// Units `first..first + costs.len()` ordered by `costs` (one per unit), the dearest first; equal
+/// costs keep index order.
+pub fn dearest_first(first: usize, costs: &[f64]) -> UnitOrder {
     let mut order: Vec<usize> = (0..costs.len()).collect();
     order.sort_by(|a, b| costs[*b].total_cmp(&costs[*a]).then(a.cmp(b)));
-    order.into_iter().map(|k| first + k).collect()
+    UnitOrder { indices: first..first + costs.len(), order: order.into_iter().map(|k| first + k).collect() }
 }
 
 /// The complete unit files of `stage` in `dir`, in index order.
@@ -663,7 +658,8 @@ mod tests {
 
     #[test]
     fn the_dearest_unit_comes_first_and_equal_costs_keep_index_order() {
-        assert_eq!(dearest_first(48, &[0.5, 43.0, 66.6, 43.0, 127.0]), vec![52, 50, 49, 51, 48]);
-        assert_eq!(dearest_first(0, &[]), Vec::<usize>::new());
+        let order = dearest_first(48, &[0.5, 43.0, 66.6, 43.0, 127.0]);
+        assert_eq!((order.indices, order.order), (48..53, vec![52, 50, 49, 51, 48]));
+        assert_eq!(dearest_first(0, &[]).order, Vec::<usize>::new());
     }
 }
