@@ -47,10 +47,10 @@ pub fn refine_tables<M: Model>(
     let mut next = first;
     let pilot_specs: Vec<TreeSpec> = trees.iter().map(|t| pilot_spec(&names.tree_of(*t).spec, refine)).collect();
     let mut refined = Refined::new(refine.replace_from, tables, cells);
+    let pilot_costs: Vec<f64> = trees.iter().zip(&pilot_specs).map(|(t, spec)| search_cost(names.tree_of(*t), spec)).collect();
     for round in 0..refine.rounds {
         progress.stage(&format!("jtable pilots, round {}", round + 1), pilot_specs.iter().map(|s| u64::from(s.simulations)).sum());
-        let costs: Vec<f64> = trees.iter().zip(&pilot_specs).map(|(t, spec)| search_cost(names.tree_of(*t), spec)).collect();
-        let order = dearest_first(next, &costs);
+        let order = dearest_first(next, &pilot_costs);
         let pilots: Option<Vec<(Tree, u64)>> = units.run(UnitsOf::merge(Stage::Jtable), order, total, rec, |i, _lane| {
             let tree = names.tree_of(trees[i - next]);
             let jtables = tree.set.iter().map(|p| &tables[table_of(p)]).collect();
