@@ -156,7 +156,7 @@ impl PegInHole {
     /// The peg's outline with its tip at `tip`.
     fn outline_at(&self, tip: &TipPose) -> [[f64; 2]; 4] {
         let (half, l) = (self.p.peg_width_m / 2.0, self.p.peg_length_m);
-        let (s, c) = (tip.angle.sin(), tip.angle.cos());
+        let (s, c) = (libm::sin(tip.angle), libm::cos(tip.angle));
         // Body frame: u across the peg, v up its axis.
         let at = |u: f64, v: f64| [tip.x + u * c - v * s, tip.y + u * s + v * c];
         [at(-half, 0.0), at(half, 0.0), at(half, l), at(-half, l)]
@@ -186,7 +186,7 @@ impl PegInHole {
         let angle = body.rotation().angle();
         let c = body.translation();
         let half = self.p.peg_length_m / 2.0;
-        TipPose { x: c.x + half * angle.sin(), y: c.y - half * angle.cos(), angle }
+        TipPose { x: c.x + half * libm::sin(angle), y: c.y - half * libm::cos(angle), angle }
     }
 
     /// One physics step with the wrist wrench for hand pose `hand` moving at `rate`, from the

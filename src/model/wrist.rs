@@ -40,7 +40,7 @@ impl TipPose {
     /// The unit vector up the peg's axis, (−sin, cos): `along` adds `length` times it, which
     /// rounds as `x − length·sin`, `y + length·cos` (negation is exact).
     fn axis(&self) -> Vector2 {
-        Vector2::new(-self.angle.sin(), self.angle.cos())
+        Vector2::new(-libm::sin(self.angle), libm::cos(self.angle))
     }
 
     /// The point `length` up the peg's axis from the tip.
@@ -76,7 +76,7 @@ impl Wrist {
     /// quarter clockwise; it is scaled by length before the rate because the physics rounds
     /// (length·cos)·rate — length·rate first moves the pinned walk digest.
     fn turning(&self, hand: &TipPose) -> Vector2 {
-        self.length * Vector2::new(hand.angle.cos(), hand.angle.sin())
+        self.length * Vector2::new(libm::cos(hand.angle), libm::sin(hand.angle))
     }
 
     /// The contact wrench the workpiece exerts on the peg at rest, about the tip:

@@ -77,7 +77,7 @@ fn select(tree: &Tree, node: NodeId, c: f64, pending: &Pending) -> Action {
     if let Some(u) = (0..actions).position(|u| n(u) == 0) {
         return Action(u as u32);
     }
-    let log_n = f64::from((0..actions).map(n).sum::<u32>()).ln();
+    let log_n = libm::log(f64::from((0..actions).map(n).sum::<u32>()));
     let mut best = (0u32, f64::INFINITY);
     for u in 0..actions {
         let virtual_visits = pending.at(e + u);

@@ -258,7 +258,9 @@ fn the_rows_of_one_episode_share_its_transitions_with_the_bits_of_each_row_alone
     eprintln!("{shared} transitions answered by an earlier row of the same episode, bit for bit");
 }
 
-const PINNED_WALK_DIGEST: &str = "59d2b4139ce18abfceb3a45741e2544a9634203e1b001990af1609c94559cc57";
+/// Re-pinned at stop 35: the model's sin/cos moved from glibc's libm to the `libm` crate (the same
+/// bits on every x86-64 CPU; ARCHITECTURE.md, determinism contract).
+const PINNED_WALK_DIGEST: &str = "7a9c6bfffb65c55971da5e14005b82624c88f755948da88e8f107314c3ecf3f6";
 
 fn near_edge(m: &PegInHole, x: &PegState) -> bool {
     let margins = [5e-5, 5e-5, 0.05f64.to_radians(), 0.02, 0.05, 5e-4];

@@ -313,3 +313,58 @@ fn no_hash_order_os_randomness_or_clock_in_results() {
     }
     assert!(problems.is_empty(), "{}", problems.join("\n"));
 }
+
+/// The f64 methods that std forwards to the system libm. glibc picks an FMA or an SSE2 variant of
+/// these by CPU at load time, and the two can differ in the last bit (ARCHITECTURE.md, determinism
+/// contract); `libm::…` computes them in software, the same bits on every x86-64 CPU. `sqrt`,
+/// `abs`, `floor`, `powi` and the like are exact or compiled inline, so they are not listed.
+const PLATFORM_LIBM: &[&str] = &[
+    "sin", "cos", "tan", "sin_cos", "asin", "acos", "atan", "atan2", "sinh", "cosh", "tanh", "asinh", "acosh", "atanh", "exp", "exp2",
+    "exp_m1", "ln", "log", "log2", "log10", "ln_1p", "powf", "cbrt", "hypot",
+];
+
+/// Every `.name(` or `f64::name(` call of a [`PLATFORM_LIBM`] method in code (not comments or
+/// strings), by line.
+fn platform_libm_calls(text: &str) -> Vec<(usize, &'static str)> {
+    let b = code_only(text);
+    let mut found = Vec::new();
+    for i in 0..b.len() {
+        let start = if b[i] == b'.' {
+            i + 1
+        } else if b[i..].starts_with(b"f64::") && (i == 0 || !is_ident(b[i - 1])) {
+            i + 5
+        } else {
+            continue;
+        };
+        if !b.get(start).is_some_and(|c| is_ident(*c) && !c.is_ascii_digit()) {
+            continue; // `1.5`, `..`
+        }
+        let name = ident_at(&b, start);
+        if let Some(banned) = PLATFORM_LIBM.iter().find(|n| **n == name)
+            && b.get(skip_space(&b, start + name.len())) == Some(&b'(')
+        {
+            found.push((b[..i].iter().filter(|c| **c == b'\n').count() + 1, *banned));
+        }
+    }
+    found
+}
+
+#[test]
+fn no_platform_libm_in_the_library() {
+    let src = root().join("src");
+    let mut files = Vec::new();
+    rust_files(&src, &mut files);
+    let mut problems = Vec::new();
+    for file in &files {
+        for (line, name) in platform_libm_calls(&std::fs::read_to_string(file).unwrap()) {
+            problems.push(format!("{}:{line}: f64 `{name}` calls the system libm; use the libm crate", file.display()));
+        }
+    }
+    assert!(problems.is_empty(), "{}", problems.join("\n"));
+}
+
+#[test]
+fn the_libm_check_sees_calls_in_code_only() {
+    let text = "fn f(a: f64) -> f64 {\n    // a.sin() in a comment\n    let s = \"x.ln()\";\n    a.cos() + libm::sin(a) + a.sqrt() + 1.5f64.ln ()\n    + f64::exp(a) + f64::EPSILON + a.max(0.0)\n}\n";
+    assert_eq!(platform_libm_calls(text), vec![(4, "cos"), (4, "ln"), (5, "exp")]);
+}
