@@ -21,6 +21,15 @@ fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
     }
 }
 
+/// The library's source directory and its .rs files, sorted.
+fn library_files() -> (PathBuf, Vec<PathBuf>) {
+    let src = root().join("src");
+    let mut files = Vec::new();
+    rust_files(&src, &mut files);
+    files.sort();
+    (src, files)
+}
+
 fn module_of(src: &Path, file: &Path) -> String {
     let rel = file.strip_prefix(src).unwrap();
     let first = rel.components().next().unwrap().as_os_str().to_string_lossy().to_string();
@@ -230,10 +239,7 @@ fn downstream_uses(own: usize, text: &str, root: &[(String, usize)]) -> Vec<(usi
 
 #[test]
 fn modules_only_import_upstream() {
-    let src = root().join("src");
-    let mut files = Vec::new();
-    rust_files(&src, &mut files);
-    files.sort();
+    let (src, files) = library_files();
     let root_items = root_items(&std::fs::read_to_string(src.join("lib.rs")).unwrap());
     assert!(root_items.iter().any(|(n, p)| n == "run_scenario" && ORDER[*p] == "pipeline"), "{root_items:?}");
     let mut problems = Vec::new();
@@ -294,9 +300,7 @@ fn every_file_starts_with_a_module_doc() {
 
 #[test]
 fn no_hash_order_os_randomness_or_clock_in_results() {
-    let src = root().join("src");
-    let mut files = Vec::new();
-    rust_files(&src, &mut files);
+    let (src, files) = library_files();
     let mut problems = Vec::new();
     for file in &files {
         let module = module_of(&src, file);
@@ -351,9 +355,7 @@ fn platform_libm_calls(text: &str) -> Vec<(usize, &'static str)> {
 
 #[test]
 fn no_platform_libm_in_the_library() {
-    let src = root().join("src");
-    let mut files = Vec::new();
-    rust_files(&src, &mut files);
+    let (_, files) = library_files();
     let mut problems = Vec::new();
     for file in &files {
         for (line, name) in platform_libm_calls(&std::fs::read_to_string(file).unwrap()) {
