@@ -124,6 +124,11 @@ fn raw_string_at(b: &[u8], i: usize) -> Option<(usize, usize)> {
     (b.get(k + hashes) == Some(&b'"')).then_some((k + hashes + 1, hashes))
 }
 
+/// The 1-based line of byte offset `at`.
+fn line_of(b: &[u8], at: usize) -> usize {
+    b[..at].iter().filter(|c| **c == b'\n').count() + 1
+}
+
 fn skip_space(b: &[u8], mut i: usize) -> usize {
     while i < b.len() && b[i].is_ascii_whitespace() {
         i += 1;
@@ -197,7 +202,7 @@ fn crate_paths(text: &str) -> Vec<(String, usize)> {
             _ => {}
         }
     }
-    found.into_iter().map(|(name, at)| (name, b[..at].iter().filter(|c| **c == b'\n').count() + 1)).collect()
+    found.into_iter().map(|(name, at)| (name, line_of(&b, at))).collect()
 }
 
 /// Where the crate root's own items sit in the order: a `pub use m::…` re-export belongs to m;
@@ -347,7 +352,7 @@ fn platform_libm_calls(text: &str) -> Vec<(usize, &'static str)> {
         if let Some(banned) = PLATFORM_LIBM.iter().find(|n| **n == name)
             && b.get(skip_space(&b, start + name.len())) == Some(&b'(')
         {
-            found.push((b[..i].iter().filter(|c| **c == b'\n').count() + 1, *banned));
+            found.push((line_of(&b, i), *banned));
         }
     }
     found
