@@ -183,7 +183,8 @@ impl<M: Model> Driver<M> for Visits<'_> {
 }
 
 /// One cell's row of J: (values, visits, transitions). Pure in its inputs; the stream of
-/// episode k is (seed, "jtable", policy, cell·2³² + k).
+/// episode k is (seed, "jtable", policy, cell·2³² + k), or with `common_draws` (seed,
+/// "jtable/common", "", cell·2³² + k) for every policy alike.
 fn estimate_cell_row<M: Model>(input: &JTableInput<'_, M>, cell: usize, fallback: f64) -> CellRow {
     let JTableInput { model, policy, prior, theta_grid, spec, seed, .. } = *input;
     let states = model.num_states() as usize;
@@ -193,7 +194,12 @@ fn estimate_cell_row<M: Model>(input: &JTableInput<'_, M>, cell: usize, fallback
     if theta_grid.mass[cell] > 0.0 {
         let mut visits_of = Visits { policy, prefix: 0, taken: 0, visited: Vec::with_capacity(spec.step_cap as usize) };
         for k in 0..spec.episodes_per_cell {
-            let mut rng = Stream::derive(seed, "jtable", &policy.name, ((cell as u64) << 32) | u64::from(k));
+            let index = ((cell as u64) << 32) | u64::from(k);
+            let mut rng = if spec.common_draws {
+                Stream::derive(seed, "jtable/common", "", index)
+            } else {
+                Stream::derive(seed, "jtable", &policy.name, index)
+            };
             let theta = grid::sample_in_cell(prior, theta_grid, cell, &mut rng);
             let start = model.initial(spec.initial, theta, &mut rng);
             // No draw without a prefix: a scenario without the key keeps its streams.

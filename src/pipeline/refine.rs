@@ -73,13 +73,19 @@ pub fn refine_tables<M: Model>(
             .map(|id| RefineInput {
                 model,
                 policy: &policies[id],
-                pilots: trees.iter().zip(&pilots).filter(|(t, _)| names.tree_of(**t).set.contains(id)).map(|(_, p)| p).collect(),
+                pilots: trees
+                    .iter()
+                    .zip(&pilots)
+                    .filter(|(t, _)| names.tree_of(**t).set.contains(id))
+                    .map(|(t, p)| (names.tree_of(*t).name.as_str(), p))
+                    .collect(),
                 prior: &scenario.theta.prior,
                 theta_grid,
                 start: scenario.evaluation.start,
                 episodes: refine.episodes,
                 follow: refine.follow,
                 step_cap: scenario.jtables.step_cap,
+                common_draws: scenario.jtables.common_draws,
                 truncated_cost: scenario.jtables.truncated_cost,
                 round,
                 seed: scenario.seed,

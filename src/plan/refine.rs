@@ -22,8 +22,9 @@ pub struct RefineInput<'a, M: Model> {
     pub model: &'a M,
     /// The member whose J table the episodes add to.
     pub policy: &'a Policy,
-    /// The round's pilot trees whose policy set holds `policy`, in tree name order.
-    pub pilots: Vec<&'a Tree>,
+    /// The round's pilot trees whose policy set holds `policy`, in tree name order, each with
+    /// its tree's name.
+    pub pilots: Vec<(&'a str, &'a Tree)>,
     pub prior: &'a Prior,
     pub theta_grid: &'a ThetaGrid,
     /// Where every episode starts (the evaluation's start: the trees' root).
@@ -34,6 +35,8 @@ pub struct RefineInput<'a, M: Model> {
     pub follow: Follow,
     /// The member's step cap after the handover (the J tables').
     pub step_cap: u32,
+    /// One stream per (pilot, round, θ cell, episode) for every member alike (`jtables.common_draws`).
+    pub common_draws: bool,
     /// Added to every cost-to-go of an episode the cap cut (as in the J tables).
     pub truncated_cost: f64,
     pub round: u32,
@@ -120,7 +123,9 @@ fn walk<M: Model>(
 
 /// The refinement's sums of costs-to-go and visits per discrete state for one θ cell, and the
 /// transitions taken: [`CellRow`] with sums where the J tables hold means. Pure in its inputs;
-/// episode k of pilot p draws from (seed, "refine", policy, round·2⁴⁸ + p·2⁴⁰ + cell·2³² + k).
+/// episode k of pilot p draws from (seed, "refine", policy, round·2⁴⁸ + p·2⁴⁰ + cell·2³² + k),
+/// or with `common_draws` from (seed, "refine/common", the pilot's tree, round·2⁴⁸ + cell·2³² +
+/// k): every member then walks the pilot to the same handover under the same θ.
 pub fn refine_cell<M: Model>(input: &RefineInput<'_, M>, cell: usize) -> CellRow {
     let RefineInput { model, policy, prior, theta_grid, .. } = *input;
     let states = model.num_states() as usize;
@@ -130,10 +135,14 @@ pub fn refine_cell<M: Model>(input: &RefineInput<'_, M>, cell: usize) -> CellRow
     if theta_grid.mass[cell] == 0.0 {
         return (sum, visits, transitions);
     }
-    for (p, pilot) in input.pilots.iter().enumerate() {
+    for (p, &(tree_name, pilot)) in input.pilots.iter().enumerate() {
         for k in 0..input.episodes {
-            let index = (u64::from(input.round) << 48) | ((p as u64) << 40) | ((cell as u64) << 32) | u64::from(k);
-            let mut rng = Stream::derive(input.seed, "refine", &policy.name, index);
+            let episode = (u64::from(input.round) << 48) | ((cell as u64) << 32) | u64::from(k);
+            let mut rng = if input.common_draws {
+                Stream::derive(input.seed, "refine/common", tree_name, episode)
+            } else {
+                Stream::derive(input.seed, "refine", &policy.name, episode | ((p as u64) << 40))
+            };
             let theta = grid::sample_in_cell(prior, theta_grid, cell, &mut rng);
             let start = model.initial(input.start, theta, &mut rng);
             let run = (theta, start, pilot.depth_limit + input.step_cap);
@@ -174,13 +183,14 @@ mod tests {
         let input = RefineInput {
             model: &Line,
             policy: &finisher,
-            pilots: vec![tree],
+            pilots: vec![("tree", tree)],
             prior: &prior,
             theta_grid: &grid,
             start: Initial::Start,
             episodes: 200,
             follow,
             step_cap: 10,
+            common_draws: false,
             truncated_cost: 1e5,
             round: 0,
             seed: 7,

@@ -256,6 +256,16 @@ pub struct JTableSpec {
     /// as before.
     #[serde(default, skip_serializing_if = "is_false")]
     pub borrow_adjacent: bool,
+    /// Every member's J episodes draw from one stream per (θ cell, episode), not one per member:
+    /// the same θ, start and random prefix for all members (common random numbers), and in a
+    /// refinement round the same walk through a pilot to the same handover. A leaf rule that
+    /// compares members' J at a state then compares them on the same episodes, so a failure that
+    /// θ alone decides (every member of M fails at Θ's ends) adds the same 1e5 term to each
+    /// instead of independent noise that swamps their step costs (issue 10, finding 3). false,
+    /// the default, keeps one stream per member and is left out of the canonical form, so
+    /// scenarios without the key hash as before.
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub common_draws: bool,
     /// More J episodes where the trees hand over (issue 10): in each round every Bayesian-leaf
     /// tree is searched on the J tables so far (a pilot, the tree's own spec and streams), and
     /// each member of its policy set runs `episodes` episodes per θ cell that follow the pilot's

@@ -1,8 +1,8 @@
 //! The J tables' refinement along the trees (`jtables.refine`): its first round's pilots are
 //! exactly the trees an unrefined run grows, its episodes join those tables, and the result is the
-//! same for any thread count.
+//! same for any thread count; and the J episodes' common draws (`jtables.common_draws`).
 
-use super::common::{run, scenario};
+use super::common::{root, run, scenario};
 use std::collections::BTreeMap;
 use tenon::Scenario;
 use tenon::grid::ThetaGrid;
@@ -36,13 +36,14 @@ impl WithModel for ByHand<'_> {
             let input = RefineInput {
                 model,
                 policy: &plain.policies[&id],
-                pilots: bayes.iter().filter(|(_, t)| t.set.contains(&id)).map(|(tree, _)| &plain.trees[tree]).collect(),
+                pilots: bayes.iter().filter(|(_, t)| t.set.contains(&id)).map(|(tree, t)| (t.name.as_str(), &plain.trees[tree])).collect(),
                 prior: &s.theta.prior,
                 theta_grid: &grid,
                 start: s.evaluation.start,
                 episodes: refine.episodes,
                 follow: refine.follow,
                 step_cap: s.jtables.step_cap,
+                common_draws: s.jtables.common_draws,
                 truncated_cost: s.jtables.truncated_cost,
                 round: 0,
                 seed: s.seed,
@@ -134,4 +135,37 @@ fn zero_rounds_in_a_profile_is_the_scenario_without_refinement() {
         assert_eq!(off.jtables.refine, None, "{profile}");
         assert_eq!(off.digest(), load(&without, profile).digest(), "{profile}: zero rounds hashes as no table");
     }
+}
+
+/// `jtables.common_draws`: every member's J episodes, and its refinement walks along the pilots,
+/// draw from one stream per (θ cell, episode), so two members that act alike get the same table
+/// to the bit. With one stream per member (the default) the same two tables differ.
+#[test]
+fn common_draws_give_members_that_act_alike_the_same_table() {
+    let text = std::fs::read_to_string(root().join("scenarios/chain.toml")).unwrap();
+    let header = "[fixed_policies.fast-0]\n";
+    let actions = text[text.find(header).unwrap() + header.len()..].lines().next().unwrap();
+    let set = "M = [\"robust\", \"fast-0\", \"fast-1\", \"fast-2\"]";
+    assert!(text.contains(set), "chain.toml's policy set");
+    let twin = format!("[fixed_policies.twin-0]\n{actions}\n\n[policy_sets]");
+    let text = text.replace("[policy_sets]", &twin).replace(set, "M = [\"robust\", \"fast-0\", \"fast-1\", \"fast-2\", \"twin-0\"]");
+    for common in [false, true] {
+        let mut s = tenon::load_scenario_str(&text, "chain.toml", Some("ci")).unwrap();
+        s.jtables.refine = Some(RefineSpec { rounds: 1, episodes: 25, follow: Follow::Visits, pilot_simulations: None, replace_from: 0 });
+        s.jtables.common_draws = common;
+        let out = run(&s);
+        let (fast, twin) = (out.jtable("fast-0"), out.jtable("twin-0"));
+        let same = fast.value == twin.value && fast.visits == twin.visits && fast.transitions == twin.transitions;
+        assert_eq!(
+            same,
+            common,
+            "common_draws = {common}: fast-0 and its twin {} the same J table",
+            if same { "got" } else { "did not get" }
+        );
+    }
+    // On, it is part of the scenario's digest (off, it is left out: the ci goldens did not move).
+    let plain = scenario("chain", Some("ci"));
+    let mut on = plain.clone();
+    on.jtables.common_draws = true;
+    assert_ne!(on.digest(), plain.digest());
 }
