@@ -16,6 +16,16 @@ impl Bars {
     }
 }
 
+impl Bars {
+    /// A line on stderr, above the bar if one is drawn.
+    pub fn println(&self, line: &str) {
+        match &*self.bar.lock().expect("progress lock") {
+            Some(bar) => bar.println(line),
+            None => eprintln!("{line}"),
+        }
+    }
+}
+
 impl Progress for Bars {
     fn stage(&self, name: &str, total: u64) {
         if !self.enabled {

@@ -4,12 +4,13 @@ use super::progress::Bars;
 use crate::audit::stage_digest_rows;
 use crate::error::Result;
 use crate::log::{McapRecorder, RunMetadata, read_run};
-use crate::pipeline::UnitPlan;
+use crate::pipeline::{Progress, UnitPlan};
 use crate::record::{NullRecorder, Recorder};
 use crate::report::{RunDir, golden_digests, table_rows, table1, timings_md, write_run_dir};
 use crate::scenario::declared_profiles;
 use clap::Args;
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 #[derive(Args)]
 pub struct RunArgs {
@@ -44,7 +45,8 @@ pub struct RunArgs {
     from: Option<String>,
     /// A published run (`tenon publish`, e.g. golden/peg_in_hole.paper.json) this run must equal
     /// bit for bit: refused before it starts if the resolved scenario is not the published one;
-    /// after it, every stage digest is compared (exit 3 naming the stages that differ).
+    /// the first stage digest that differs is said on stderr as soon as it is known; after the
+    /// run, every stage digest is compared (exit 3 naming the stages that differ).
     #[arg(long, value_name = "GOLDEN.json")]
     expect: Option<PathBuf>,
     /// Replace the run already in `--out` (its files are removed first). Without it, a directory
@@ -170,6 +172,11 @@ pub fn run(args: RunArgs) -> Result<()> {
     };
     let clock = std::time::Instant::now();
     let bars = Bars::new();
+    let bars = Watch {
+        bars: &bars,
+        expected: expected.as_ref().map(|(path, published)| (path.as_path(), published)),
+        told: AtomicBool::new(false),
+    };
     let out = pool.install(|| {
         let rec: &mut (dyn Recorder + Send) = match &mut mcap {
             Some(m) => m,
@@ -274,6 +281,39 @@ fn compare_published(
         published.len(),
         lines.join("\n")
     )))
+}
+
+/// The run's progress bars, and with `--expect` the published digests: the first stage digest
+/// that differs from its published one is said at once (the run cannot match any more), not
+/// only when the run ends, which for the paper profile is most of an hour later.
+struct Watch<'a> {
+    bars: &'a Bars,
+    expected: Option<(&'a std::path::Path, &'a std::collections::BTreeMap<String, String>)>,
+    told: AtomicBool,
+}
+
+impl Progress for Watch<'_> {
+    fn stage(&self, name: &str, total: u64) {
+        self.bars.stage(name, total);
+    }
+    fn advance(&self, n: u64) {
+        self.bars.advance(n);
+    }
+    fn finish_stage(&self) {
+        self.bars.finish_stage();
+    }
+    fn digest(&self, stage: &str, digest: &str) {
+        let Some((path, published)) = self.expected else { return };
+        let differs = published.get(stage).is_none_or(|p| p != digest);
+        if differs && !self.told.swap(true, Ordering::Relaxed) {
+            let was = published.get(stage).map_or("(none)", String::as_str);
+            self.bars.println(&format!(
+                "tenon: {stage} differs from the published run {} (published {was}, this run {digest}): this run cannot match it; \
+                 it goes on to the end, which names every stage that differs (Ctrl-C stops it)",
+                path.display()
+            ));
+        }
+    }
 }
 
 /// Whether the run file `file` sits in directory `dir` (both resolved; a `dir` that does not exist

@@ -49,6 +49,9 @@ pub trait Progress: Sync {
     fn stage(&self, _name: &str, _total: u64) {}
     fn advance(&self, _n: u64) {}
     fn finish_stage(&self) {}
+    /// A stage digest, the moment the run knows it. An observer, like the rest of the trait:
+    /// nothing it does reaches a result.
+    fn digest(&self, _stage: &str, _digest: &str) {}
 }
 
 /// A progress sink that shows nothing.
@@ -140,7 +143,7 @@ pub fn run_units<M: Model>(
 ) -> Result<RunOutput> {
     let mut out = RunOutput::empty(scenario);
     let digest = out.scenario_digest.clone();
-    note_digest(rec, &mut out, "scenario", digest);
+    note_digest(progress, rec, &mut out, "scenario", digest);
     let stages: &[Stage] = match upstream {
         None => &Stage::ALL,
         Some(upstream) => {
@@ -150,6 +153,9 @@ pub fn run_units<M: Model>(
                 }
             }
             rec.boundary();
+            for (stage, digest) in &upstream.digests {
+                progress.digest(stage, digest);
+            }
             out.digests.extend(upstream.digests);
             out.policies = upstream.policies;
             out.jtables = upstream.jtables;
@@ -173,7 +179,7 @@ pub fn run_units<M: Model>(
         }
     }
     let run_digest = codec::digest(&out.digests);
-    note_digest(rec, &mut out, "run", run_digest);
+    note_digest(progress, rec, &mut out, "run", run_digest);
     rec.boundary();
     Ok(out)
 }
@@ -195,8 +201,10 @@ pub fn run_stage<M: Model>(cx: &StageContext<'_, M>, stage: Stage, out: &mut Run
 }
 
 /// Records a stage's digest in the output and on `/digest`, the moment it is known, so a
-/// partial log carries the digests of every stage it finished.
-fn note_digest(rec: &mut (dyn Recorder + Send), out: &mut RunOutput, stage: &str, digest: String) {
+/// partial log carries the digests of every stage it finished, and tells `progress` (which can
+/// then say at once that a run will not match a published one).
+fn note_digest(progress: &dyn Progress, rec: &mut (dyn Recorder + Send), out: &mut RunOutput, stage: &str, digest: String) {
+    progress.digest(stage, &digest);
     rec.record(&Topic::digest(), &DigestRecord { stage: stage.to_string(), blake3: digest.clone() });
     out.digests.insert(stage.to_string(), digest);
 }

@@ -48,7 +48,7 @@ pub fn learn_stage<M: Model>(cx: &StageContext<'_, M>, out: &mut RunOutput, rec:
     let mut transitions = 0;
     for ((name, _), output) in learners.iter().zip(learned) {
         transitions += output.transitions;
-        note_digest(rec, out, &format!("learn/{name}"), codec::digest(&(&output.q, &output.policy)));
+        note_digest(cx.progress, rec, out, &format!("learn/{name}"), codec::digest(&(&output.q, &output.policy)));
         let id = out.names.policy(name);
         out.policies.insert(id, output.policy.clone());
         out.learned.insert(id, output);
@@ -72,7 +72,7 @@ pub fn policy_stage<M: Model>(cx: &StageContext<'_, M>, out: &mut RunOutput, rec
     let policy_digests: Vec<(String, String)> =
         out.policies.iter().map(|(id, p)| (format!("policy/{}", out.names.policy_name(*id)), codec::digest(p))).collect();
     for (stage, digest) in policy_digests {
-        note_digest(rec, out, &stage, digest);
+        note_digest(cx.progress, rec, out, &stage, digest);
     }
     rec.boundary();
     Ok(Some(0))
@@ -128,7 +128,7 @@ pub fn jtable_stage<M: Model>(cx: &StageContext<'_, M>, out: &mut RunOutput, rec
         for row in table.rows(&theta_grid.edges) {
             rec.record(&topic, &row);
         }
-        note_digest(rec, out, &format!("jtable/{name}"), codec::digest(&table));
+        note_digest(cx.progress, rec, out, &format!("jtable/{name}"), codec::digest(&table));
         rec.boundary();
         out.jtables.insert(id, table);
     }
@@ -163,7 +163,7 @@ pub fn tree_stage<M: Model>(cx: &StageContext<'_, M>, out: &mut RunOutput, rec: 
         transitions += n;
         let tree = with_spec_weights(tree, &out.names.tree_of(id).spec);
         let stage = format!("tree/{}", out.names.tree_of(id).name);
-        note_digest(rec, out, &stage, codec::digest(&tree));
+        note_digest(cx.progress, rec, out, &stage, codec::digest(&tree));
         out.trees.insert(id, tree);
     }
     rec.boundary();
@@ -254,7 +254,7 @@ pub fn eval_stage<M: Model>(cx: &StageContext<'_, M>, out: &mut RunOutput, rec: 
         let output = EvalOutput::of(row, episodes, &bins);
         transitions += output.transitions;
         rec.record(&Topic::tally(row), &output.tally);
-        note_digest(rec, out, &format!("eval/{row}"), codec::digest(&(&output.episodes, &output.tally)));
+        note_digest(cx.progress, rec, out, &format!("eval/{row}"), codec::digest(&(&output.episodes, &output.tally)));
         rec.boundary();
         out.evals.push(output);
     }

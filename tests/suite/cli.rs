@@ -356,8 +356,8 @@ fn an_override_runs_exactly_as_the_file_edited_the_same_way() {
 }
 
 /// `tenon publish` writes a finished run's golden file; `tenon run --expect` on it matches a
-/// rerun bit for bit (exit 0), names the stage whose digest differs (exit 3, the run directory
-/// still complete), and refuses another resolved scenario before running, naming the keys that
+/// rerun bit for bit (exit 0), names the stage whose digest differs (at once, and again at the
+/// end with exit 3, the run directory still complete), and refuses another resolved scenario before running, naming the keys that
 /// differ (exit 2, nothing made).
 #[test]
 fn a_published_run_is_reproduced_checked_and_refused_for_another_scenario() {
@@ -381,6 +381,7 @@ fn a_published_run_is_reproduced_checked_and_refused_for_another_scenario() {
     let (code, out, err) = expect(&golden, &rerun, &[]);
     assert_eq!(code, 0, "{err}");
     assert!(out.contains("matches the published run") && out.contains("bit for bit"), "{out}");
+    assert!(!err.contains("cannot match"), "{err}");
 
     let mut changed = json.clone();
     changed["digests"]["tree/tree-d3"] = Value::String("0".repeat(64));
@@ -388,6 +389,10 @@ fn a_published_run_is_reproduced_checked_and_refused_for_another_scenario() {
     let (code, _, err) = expect(&tampered, &rerun, &[]);
     assert_eq!(code, 3, "{err}");
     assert!(err.contains("in 1 of") && err.contains(&format!("tree/tree-d3: published {}", "0".repeat(64))), "{err}");
+    // Said once, the moment the tree's digest is known, before the evaluation and the verdict.
+    let early = format!("tenon: tree/tree-d3 differs from the published run {} (published {}", tampered.display(), "0".repeat(64));
+    let told = err.find(&early).unwrap_or_else(|| panic!("no early word: {err}"));
+    assert!(told < err.find("in 1 of").unwrap() && err.matches("this run cannot match it").count() == 1, "{err}");
     assert!(rerun.join("digests.json").is_file(), "the run that differs is kept whole for `tenon diff`");
 
     let (code, _, err) = expect(&golden, &other, &["--set", "seed=7"]);
