@@ -304,9 +304,9 @@ impl Progress for Watch<'_> {
     }
     fn digest(&self, stage: &str, digest: &str) {
         let Some((path, published)) = self.expected else { return };
-        let differs = published.get(stage).is_none_or(|p| p != digest);
-        if differs && !self.told.swap(true, Ordering::Relaxed) {
-            let was = published.get(stage).map_or("(none)", String::as_str);
+        let was = published.get(stage).map(String::as_str);
+        if was != Some(digest) && !self.told.swap(true, Ordering::Relaxed) {
+            let was = was.unwrap_or("(none)");
             self.bars.println(&format!(
                 "tenon: {stage} differs from the published run {} (published {was}, this run {digest}): this run cannot match it; \
                  it goes on to the end, which names every stage that differs (Ctrl-C stops it)",
