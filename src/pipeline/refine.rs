@@ -17,12 +17,13 @@ use crate::scenario::{Leaf, Names, PolicyId, RefineSpec, TreeId, TreeSpec};
 /// The units the refinement adds to the J stage: per round, one pilot per Bayesian-leaf tree and
 /// one per (member, θ cell).
 pub fn refine_units(refine: Option<&RefineSpec>, names: &Names, members: usize, cells: usize) -> usize {
-    refine.map_or(0, |r| r.rounds as usize * (bayes_trees(names).len() + members * cells))
+    refine.map_or(0, |r| r.rounds as usize * (pilot_trees(names, r).len() + members * cells))
 }
 
-/// The trees whose leaf reads J, in name order.
-fn bayes_trees(names: &Names) -> Vec<TreeId> {
-    names.trees().filter(|(_, t)| matches!(t.leaf, Leaf::Bayes)).map(|(id, _)| id).collect()
+/// The trees that pilot: those whose leaf reads J, or the ones `pilots` names, in name order.
+fn pilot_trees(names: &Names, refine: &RefineSpec) -> Vec<TreeId> {
+    let named = |name: &str| refine.pilots.as_ref().is_none_or(|pilots| pilots.iter().any(|p| p == name));
+    names.trees().filter(|(_, t)| matches!(t.leaf, Leaf::Bayes) && named(&t.name)).map(|(id, _)| id).collect()
 }
 
 /// Refines `tables` (one per `members` entry, in that order) round by round; its units start at
@@ -40,7 +41,7 @@ pub fn refine_tables<M: Model>(
     let Some(refine) = &scenario.jtables.refine else { return Ok(Some(0)) };
     let (names, policies) = (&out.names, &out.policies);
     let tick = |n: u64| progress.advance(n);
-    let trees = bayes_trees(names);
+    let trees = pilot_trees(names, refine);
     let cells = theta_grid.cells();
     let table_of = |id: &PolicyId| members.iter().position(|m| m == id).expect("every member of a policy set has a J table");
     let mut transitions = 0;

@@ -307,6 +307,13 @@ pub struct RefineSpec {
     /// and is left out of the canonical form: scenarios without it hash as before.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub replace_from: u32,
+    /// The trees that pilot, by name (each with a Bayesian leaf). A member's J table is shared
+    /// by every tree over a set that holds it, so the entries one tree's handovers correct serve
+    /// the others too, and a pilot whose tree gains nothing from them is a full search spent for
+    /// nothing (issue 11; docs/calibration.md, step 17). Absent, the default, is every tree with
+    /// a Bayesian leaf, and is left out of the canonical form: scenarios without it hash as before.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pilots: Option<Vec<String>>,
 }
 
 /// See [`RefineSpec::follow`].

@@ -245,6 +245,20 @@ pub fn validate(s: &Scenario) -> Check {
         if let Some(n) = refine.pilot_simulations {
             count("jtables.refine.pilot_simulations", n, limits::EPISODES)?;
         }
+        if let Some(pilots) = &refine.pilots {
+            let bayes: BTreeSet<&str> =
+                s.trees.iter().filter(|(_, t)| matches!(t.leaf, LeafSpec::Bayes)).map(|(name, _)| name.as_str()).collect();
+            if pilots.is_empty() {
+                return Err(Invalid::at("jtables.refine.pilots", "at least one tree (or leave the key out: every tree pilots)", "[]"));
+            }
+            for (i, name) in pilots.iter().enumerate() {
+                let path = format!("jtables.refine.pilots.{i}");
+                known(&path, name, "tree with a Bayesian leaf", &bayes)?;
+                if pilots[..i].contains(name) {
+                    return Err(Invalid::at(&path, "each tree once", format!("`{name}` again")));
+                }
+            }
+        }
         if refine.rounds > 0 && a != 0.0 {
             // A refined entry joins its new visits to the old by value × visits, the plain mean's sum.
             return Err(Invalid::at("jtables.fallback_visits", "0 when jtables.refine is set", a.to_string()));

@@ -14,7 +14,7 @@ use tenon::scenario::{Follow, Leaf, RefineSpec};
 
 fn refined(rounds: u32, follow: Follow) -> Scenario {
     let mut s = scenario("chain", Some("ci"));
-    s.jtables.refine = Some(RefineSpec { rounds, episodes: 25, follow, pilot_simulations: None, replace_from: 0 });
+    s.jtables.refine = Some(RefineSpec { rounds, episodes: 25, follow, pilot_simulations: None, replace_from: 0, pilots: None });
     s
 }
 
@@ -30,7 +30,8 @@ impl WithModel for ByHand<'_> {
         let (s, plain) = (self.scenario, self.plain);
         let grid = ThetaGrid::of(&s.theta);
         let refine = s.jtables.refine.as_ref().unwrap();
-        let bayes: Vec<_> = plain.names.trees().filter(|(_, t)| matches!(t.leaf, Leaf::Bayes)).collect();
+        let pilots = |name: &str| refine.pilots.as_ref().is_none_or(|p| p.iter().any(|n| n == name));
+        let bayes: Vec<_> = plain.names.trees().filter(|(_, t)| matches!(t.leaf, Leaf::Bayes) && pilots(&t.name)).collect();
         let mut tables = BTreeMap::new();
         for id in plain.names.in_policy_sets() {
             let input = RefineInput {
@@ -106,6 +107,26 @@ fn pilots_search_with_their_own_budget_and_the_trees_keep_theirs() {
     assert_eq!(same.digest(), refined(1, Follow::Visits).digest());
 }
 
+/// `pilots` names the trees whose paths refine: the episodes follow those pilots only, and a
+/// member no pilot's set holds keeps its unrefined table. Naming every Bayesian-leaf tree is the
+/// default's refinement exactly.
+#[test]
+fn pilots_restrict_the_refinement_to_the_trees_they_name() {
+    let plain = run(&scenario("chain", Some("ci")));
+    let mut s = refined(1, Follow::Visits);
+    s.jtables.refine.as_mut().unwrap().pilots = Some(vec!["tree-d3".into()]);
+    let out = run(&s);
+    let expected = with_model(&s, ByHand { scenario: &s, plain: &plain });
+    for (name, table) in &expected {
+        assert_eq!(out.jtable(name), table, "{name}: the refinement did not follow tree-d3 alone");
+    }
+    let all = run(&refined(1, Follow::Visits));
+    assert_ne!(out.digests["jtable/robust"], all.digests["jtable/robust"], "one pilot of two refines less");
+    let mut every = refined(1, Follow::Visits);
+    every.jtables.refine.as_mut().unwrap().pilots = Some(vec!["tree-d2".into(), "tree-d3".into()]);
+    assert_eq!(run(&every).digests["jtable/robust"], all.digests["jtable/robust"]);
+}
+
 #[test]
 fn refined_tables_do_not_depend_on_the_thread_count() {
     let s = refined(2, Follow::Visits);
@@ -151,7 +172,8 @@ fn common_draws_give_members_that_act_alike_the_same_table() {
     let text = text.replace("[policy_sets]", &twin).replace(set, "M = [\"robust\", \"fast-0\", \"fast-1\", \"fast-2\", \"twin-0\"]");
     for common in [false, true] {
         let mut s = tenon::load_scenario_str(&text, "chain.toml", Some("ci")).unwrap();
-        s.jtables.refine = Some(RefineSpec { rounds: 1, episodes: 25, follow: Follow::Visits, pilot_simulations: None, replace_from: 0 });
+        s.jtables.refine =
+            Some(RefineSpec { rounds: 1, episodes: 25, follow: Follow::Visits, pilot_simulations: None, replace_from: 0, pilots: None });
         s.jtables.common_draws = common;
         let out = run(&s);
         let (fast, twin) = (out.jtable("fast-0"), out.jtable("twin-0"));

@@ -342,4 +342,13 @@ fn refinement_rounds_must_be_counted_and_need_the_plain_mean() {
         &format!("fallback_visits = 0.5\n{}", refine("rounds = 1\nepisodes = 10")),
     );
     assert_names(&e, 56, "jtables.fallback_visits", "expected 0 when jtables.refine is set, found 0.5");
+    // A pilot must be a tree whose leaf reads J: a typo, and the rollout tree, are both refused.
+    let e =
+        check_broken("refine-pilot", "fallback = \"cap\"\n\n[trees.tree-d3]", &refine("rounds = 1\nepisodes = 10\npilots = [\"tree-d4\"]"));
+    assert_names(
+        &e,
+        61,
+        "jtables.refine.pilots.0",
+        "expected the name of a tree with a Bayesian leaf (tree-d3, tree-d3-pooled), found `tree-d4`",
+    );
 }
