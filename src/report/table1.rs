@@ -134,8 +134,10 @@ pub fn success_by_cell(scenario: &Scenario, rows: &[TableRow]) -> String {
     md.push_str(&" ---: |".repeat(cells));
     md.push('\n');
     let mut by_name = BTreeMap::new();
+    let mut blank = false;
     for row in rows {
         let values = per_cell(&row.tally);
+        blank |= values.iter().any(Option::is_none);
         let _ = write!(md, "| {} |", row.name);
         for v in &values {
             match v {
@@ -149,6 +151,12 @@ pub fn success_by_cell(scenario: &Scenario, rows: &[TableRow]) -> String {
         by_name.insert(row.name.as_str(), values);
     }
     md.push('\n');
+    if blank {
+        // Learner-only beds evaluate on part of Θ, or on bins that straddle the grid's edges.
+        md.push_str(
+            "A blank cell had no episode: no evaluation bin's midpoint lies in it (`evaluation.theta` and `evaluation.bins` decide).\n",
+        );
+    }
     for (set, members) in &scenario.policy_sets {
         let best = |cell: usize| {
             members.iter().filter_map(|m| Some((by_name.get(m.as_str())?[cell]?, m.as_str()))).max_by(|a, b| a.0.total_cmp(&b.0))
@@ -269,6 +277,20 @@ mod tests {
         // Knowing the bin, M1 follows the mirror below −1.7 mm and robust above +1.7 mm.
         assert!(md.contains("M1 with θ known to an evaluation bin (in each, the member with the most successes, then the fewest steps): 100.00 % at 0.00 mean steps\n"), "{md}");
         assert!(!md.contains("M2 with θ known"), "M2's left members are not evaluated: {md}");
+    }
+
+    /// A cell no evaluation bin reaches is blank, and the table says why; a table without
+    /// blanks carries no such line (so a run over all of Θ writes the table it wrote before).
+    #[test]
+    fn blank_cells_are_explained_only_when_there_are_some() {
+        let scenario = crate::load_scenario(std::path::Path::new("scenarios/peg_in_hole.toml"), Some("ci")).unwrap();
+        let bins = scenario.evaluation.bins.as_deref().unwrap();
+        let row = |tally| [TableRow { name: "robust-left".into(), learner: String::new(), tally }];
+        // The left learner's bed evaluates on [−2, −1] mm: the first 10 bins.
+        let md = success_by_cell(&scenario, &row(tally(&bins[..11], |t| t < -0.0019)));
+        assert!(md.contains("| robust-left | 80.0 | 100.0 | | | | | | |\n\nA blank cell had no episode"), "{md}");
+        let md = success_by_cell(&scenario, &row(tally(bins, |_| false)));
+        assert!(!md.contains("blank"), "{md}");
     }
 
     #[test]
