@@ -206,9 +206,17 @@ fn informed_member(members: &[&Tally]) -> Option<(f64, f64)> {
     (episodes > 0 && success > 0).then(|| (100.0 * f64::from(success) / f64::from(episodes), steps / f64::from(success)))
 }
 
+/// CPU use below which timings.md says why a stage left a core idle (issue 11's goal).
+const BUSY_PCT: f64 = 90.0;
+
+/// Wall seconds below which a stage's CPU use is not a measure: /proc counts CPU time in
+/// clock ticks of 10 ms.
+const MEASURABLE_S: f64 = 1.0;
+
 /// Wall and CPU time, CPU use (CPU s / (wall s × threads)), transitions, transitions/s,
 /// physics steps per simulated transition, transitions answered from memory and hold-cap hits
-/// per stage, and the process's peak memory, per stage and for the run.
+/// per stage, and the process's peak memory, per stage and for the run; then a line for each
+/// stage that kept fewer than 90 % of the threads busy, saying why it can.
 pub fn timings_md(timings: &[StageTiming], threads: usize, peak_memory_bytes: u64) -> String {
     let mut md = format!(
         "Threads: {threads}. Peak memory: {:.0} MB.\n\n| stage | wall s | CPU s | CPU use % | transitions | transitions/s (wall) | remembered | physics steps / simulated transition | hold caps | peak memory MB |\n| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |\n",
@@ -234,13 +242,74 @@ pub fn timings_md(timings: &[StageTiming], threads: usize, peak_memory_bytes: u6
             t.peak_memory_bytes as f64 / 1e6
         );
     }
+    let idle: Vec<String> = timings.iter().filter_map(|t| idle_reason(t, threads)).collect();
+    if !idle.is_empty() {
+        let _ = write!(md, "\nBelow {BUSY_PCT:.0} % CPU use:\n\n{}", idle.join(""));
+    }
     md
+}
+
+/// Why `t` kept fewer than [`BUSY_PCT`] of `threads` busy, as a list line; `None` when it did
+/// not (or there is one thread, which a stage always keeps busy or waits on the log).
+fn idle_reason(t: &StageTiming, threads: usize) -> Option<String> {
+    let busy = if t.wall_s > 0.0 { 100.0 * t.cpu_s / (t.wall_s * threads as f64) } else { 0.0 };
+    if threads < 2 || busy >= BUSY_PCT || t.stage.starts_with("total") {
+        return None;
+    }
+    Some(if t.stage == "policy" {
+        format!("- policy: {:.3} s on one thread by design: fixed rules and mirrored tables are copied, not simulated\n", t.wall_s)
+    } else if t.wall_s < MEASURABLE_S {
+        format!("- {}: {:.3} s, too short to measure (the kernel counts CPU time in 10 ms ticks)\n", t.stage, t.wall_s)
+    } else {
+        format!(
+            "- {}: {busy:.0} %: part of its {:.1} s had fewer units left than threads; a search or a learner is one sequential unit (its longest unit: the critical path in timings.md)\n",
+            t.stage, t.wall_s
+        )
+    })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::eval::BinTally;
+
+    fn timing(stage: &str, wall_s: f64, cpu_s: f64) -> StageTiming {
+        StageTiming {
+            stage: stage.into(),
+            wall_s,
+            transitions: 0,
+            physics_steps: 0,
+            hold_caps: 0,
+            remembered: 0,
+            cpu_s,
+            peak_memory_bytes: 0,
+        }
+    }
+
+    /// Stages under 90 % of the threads get a line each (the paper run's 16 ms policy stage at
+    /// 31 %, a J stage at 83 % as with one refinement pilot, a stage too short to measure); busy
+    /// stages, the total and a one-thread run get none.
+    #[test]
+    fn stages_that_leave_a_core_idle_say_why() {
+        let stages = [
+            timing("learn", 342.2, 678.2),
+            timing("policy", 0.016, 0.01),
+            timing("jtable", 572.1, 949.7),
+            timing("tree", 0.4, 0.2),
+            timing("eval", 517.6, 1029.9),
+        ];
+        let md = timings_md(&stages, 2, 0);
+        let notes = &md[md.find("Below 90 % CPU use:").expect("a note")..];
+        assert_eq!(
+            notes,
+            "Below 90 % CPU use:\n\n\
+             - policy: 0.016 s on one thread by design: fixed rules and mirrored tables are copied, not simulated\n\
+             - jtable: 83 %: part of its 572.1 s had fewer units left than threads; a search or a learner is one sequential unit (its longest unit: the critical path in timings.md)\n\
+             - tree: 0.400 s, too short to measure (the kernel counts CPU time in 10 ms ticks)\n"
+        );
+        assert!(!timings_md(&[stages[0].clone(), stages[4].clone(), timing("total (stages + log)", 1.0, 0.1)], 2, 0).contains("Below"));
+        assert!(!timings_md(&stages, 1, 0).contains("Below"));
+    }
 
     /// A tally of 10 episodes per evaluation bin, succeeding in every bin but those whose
     /// midpoint `fails`.
