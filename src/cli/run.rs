@@ -189,7 +189,7 @@ pub fn run(args: RunArgs) -> Result<()> {
     }
     let mut out = out;
     out.timings.push(crate::pipeline::StageTiming {
-        stage: "total (stages + log)".into(),
+        stage: crate::pipeline::TOTAL_ROW.into(),
         wall_s: clock.elapsed().as_secs_f64(),
         transitions: out.timings.iter().map(|t| t.transitions).sum(),
         physics_steps: out.timings.iter().map(|t| t.physics_steps).sum(),

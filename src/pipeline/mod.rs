@@ -10,7 +10,7 @@ mod stages;
 mod timing;
 pub mod units;
 
-pub use timing::{StageTiming, peak_memory_bytes, process_cpu_seconds};
+pub use timing::{StageTiming, TOTAL_ROW, peak_memory_bytes, process_cpu_seconds};
 
 use crate::codec;
 use crate::error::Result;

@@ -5,6 +5,9 @@ use crate::model::{Model, Work};
 use serde::Serialize;
 use std::time::Instant;
 
+/// The stage name of the run's whole-process row in timings.md (stages and the log together).
+pub const TOTAL_ROW: &str = "total (stages + log)";
+
 /// Wall and CPU time of one stage, and the transitions it simulated.
 #[derive(Clone, Debug, Serialize)]
 pub struct StageTiming {

@@ -3,7 +3,8 @@
 
 use crate::eval::{Tally, wilson};
 use crate::learn::PolicySource;
-use crate::pipeline::StageTiming;
+use crate::pipeline::{StageTiming, TOTAL_ROW};
+use crate::record::Stage;
 use crate::scenario::{Leaf, Names, ResolvedTree, Row, Scenario};
 use std::collections::BTreeMap;
 use std::fmt::Write;
@@ -226,7 +227,7 @@ pub fn timings_md(timings: &[StageTiming], threads: usize, peak_memory_bytes: u6
         let rate = if t.wall_s > 0.0 { t.transitions as f64 / t.wall_s } else { 0.0 };
         let simulated = t.transitions.saturating_sub(t.remembered);
         let steps = if simulated > 0 { t.physics_steps as f64 / simulated as f64 } else { 0.0 };
-        let busy = if t.wall_s > 0.0 { 100.0 * t.cpu_s / (t.wall_s * threads as f64) } else { 0.0 };
+        let busy = cpu_use_pct(t, threads);
         let _ = writeln!(
             md,
             "| {} | {:.3} | {:.2} | {:.0} | {} | {:.0} | {} | {:.1} | {} | {:.0} |",
@@ -249,14 +250,19 @@ pub fn timings_md(timings: &[StageTiming], threads: usize, peak_memory_bytes: u6
     md
 }
 
+/// CPU s / (wall s × threads), in percent; 0 for a stage that took no time.
+fn cpu_use_pct(t: &StageTiming, threads: usize) -> f64 {
+    if t.wall_s > 0.0 { 100.0 * t.cpu_s / (t.wall_s * threads as f64) } else { 0.0 }
+}
+
 /// Why `t` kept fewer than [`BUSY_PCT`] of `threads` busy, as a list line; `None` when it did
 /// not (or there is one thread, which a stage always keeps busy or waits on the log).
 fn idle_reason(t: &StageTiming, threads: usize) -> Option<String> {
-    let busy = if t.wall_s > 0.0 { 100.0 * t.cpu_s / (t.wall_s * threads as f64) } else { 0.0 };
-    if threads < 2 || busy >= BUSY_PCT || t.stage.starts_with("total") {
+    let busy = cpu_use_pct(t, threads);
+    if threads < 2 || busy >= BUSY_PCT || t.stage == TOTAL_ROW {
         return None;
     }
-    Some(if t.stage == "policy" {
+    Some(if t.stage == Stage::Policy.name() {
         format!("- policy: {:.3} s on one thread by design: fixed rules and mirrored tables are copied, not simulated\n", t.wall_s)
     } else if t.wall_s < MEASURABLE_S {
         format!("- {}: {:.3} s, too short to measure (the kernel counts CPU time in 10 ms ticks)\n", t.stage, t.wall_s)
