@@ -146,6 +146,25 @@ fn choose(q: &QTable, epsilon: f64, s: u32, rng: &mut Stream) -> u32 {
     if rng.bernoulli(epsilon) { rng.below(q.actions) } else { q.best_action(s) }
 }
 
+/// An episode's random prefix (`LearnerSpec::random_prefix`): how many of its first actions are
+/// uniform, and how many it has taken.
+#[derive(Clone, Copy)]
+struct Prefix {
+    length: u32,
+    taken: u32,
+}
+
+impl Prefix {
+    /// A uniform action while the prefix lasts, then ε-greedy on `q`.
+    fn choose(&mut self, q: &QTable, epsilon: f64, s: u32, rng: &mut Stream) -> u32 {
+        if self.taken < self.length {
+            self.taken += 1;
+            return rng.below(q.actions);
+        }
+        choose(q, epsilon, s, rng)
+    }
+}
+
 /// Where an episode's transitions are logged.
 struct EpisodeLog<'a, R: Recorder> {
     episode: u32,
@@ -164,6 +183,7 @@ impl<R: Recorder> EpisodeLog<'_, R> {
 struct Explorer<'a, R: Recorder> {
     q: &'a mut QTable,
     update: &'a mut dyn Update,
+    prefix: Prefix,
     epsilon: f64,
     alpha: f64,
     transitions: u64,
@@ -172,7 +192,7 @@ struct Explorer<'a, R: Recorder> {
 
 impl<M: Model, R: Recorder> Driver<M> for Explorer<'_, R> {
     fn act(&mut self, _model: &M, s: u32, _x: &M::State, rng: &mut Stream) -> u32 {
-        choose(self.q, self.epsilon, s, rng)
+        self.prefix.choose(self.q, self.epsilon, s, rng)
     }
 
     fn after(&mut self, step: &Step<'_, M::State>) {
@@ -189,6 +209,7 @@ type Seen = (u32, u32, f64, u32);
 /// for the update instead of applying them (and logs them).
 struct FrozenExplorer<'a, R: Recorder> {
     q: &'a QTable,
+    prefix: Prefix,
     epsilon: f64,
     seen: Vec<Seen>,
     log: EpisodeLog<'a, R>,
@@ -196,7 +217,7 @@ struct FrozenExplorer<'a, R: Recorder> {
 
 impl<M: Model, R: Recorder> Driver<M> for FrozenExplorer<'_, R> {
     fn act(&mut self, _model: &M, s: u32, _x: &M::State, rng: &mut Stream) -> u32 {
-        choose(self.q, self.epsilon, s, rng)
+        self.prefix.choose(self.q, self.epsilon, s, rng)
     }
 
     fn after(&mut self, step: &Step<'_, M::State>) {
@@ -225,23 +246,26 @@ fn explore<M: Model>(
         let mut rng = Stream::derive(seed, "learn", name, u64::from(episode));
         let theta = grid::sample(&spec.belief, &mut rng);
         let x = model.initial(spec.initial, theta, &mut rng);
-        (rng, theta, x)
+        // No draw without a prefix: a scenario without the key keeps its streams.
+        let length = if spec.random_prefix > 0 { rng.below(spec.random_prefix + 1) } else { 0 };
+        (rng, theta, x, Prefix { length, taken: 0 })
     };
     let block = update.frozen_blocks().unwrap_or(1).max(1);
     for first in (0..spec.episodes).step_by(block as usize) {
         let last = spec.episodes.min(first.saturating_add(block));
         if block == 1 {
             let episode = first;
-            let (mut rng, theta, x) = start(episode);
+            let (mut rng, theta, x, prefix) = start(episode);
             let mut explorer = Explorer {
                 q: &mut q,
                 update: update.as_mut(),
+                prefix,
                 epsilon: lerp(&spec.epsilon, episode, spec.episodes),
                 alpha: lerp(&spec.alpha, episode, spec.episodes),
                 transitions: 0,
                 log: EpisodeLog { episode, theta, topic: &transition_topic, rec },
             };
-            let ending = simulate(model, theta, x, spec.step_cap, &mut rng, &mut explorer);
+            let ending = simulate(model, theta, x, prefix.length + spec.step_cap, &mut rng, &mut explorer);
             transitions += explorer.transitions;
             update.episode_end(&mut q, episode, episode + 1 == spec.episodes);
             tick(1);
@@ -254,14 +278,15 @@ fn explore<M: Model>(
             .into_par_iter()
             .map(|episode| {
                 let mut lane = ordered.lane((episode - first) as usize);
-                let (mut rng, theta, x) = start(episode);
+                let (mut rng, theta, x, prefix) = start(episode);
                 let mut explorer = FrozenExplorer {
                     q: &q,
+                    prefix,
                     epsilon: lerp(&spec.epsilon, episode, spec.episodes),
                     seen: Vec::new(),
                     log: EpisodeLog { episode, theta, topic: &transition_topic, rec: &mut lane },
                 };
-                let ending = simulate(model, theta, x, spec.step_cap, &mut rng, &mut explorer);
+                let ending = simulate(model, theta, x, prefix.length + spec.step_cap, &mut rng, &mut explorer);
                 let seen = explorer.seen;
                 tick(1);
                 lane.record_with(&episode_topic, || ending.record(episode, theta));
@@ -322,37 +347,43 @@ mod tests {
 
     /// Frozen blocks run in parallel (1 and 3 threads) and give the episode-by-episode Q
     /// table, policy, transition count and every record, bit for bit (a block size that does
-    /// not divide the episode count included). Costs are not integers, so the order of the float
-    /// sums shows.
+    /// not divide the episode count included), with and without a random prefix. Costs are not
+    /// integers, so the order of the float sums shows.
     #[test]
     fn frozen_blocks_in_parallel_are_the_sequential_learner_bit_for_bit() {
         let model = Tiger::new(0.85, &Costs { step: 0.1, goal: -9.7, outside: 100.3 });
-        let spec = LearnerSpec {
-            belief: Prior::Uniform { low: 0.0, high: 1.0 },
-            initial: Initial::Start,
-            episodes: 1000,
-            step_cap: 20,
-            epsilon: Linear { start: 0.3, end: 0.05 },
-            alpha: Linear { start: 0.1, end: 0.1 },
-            method: LearnMethod::Ce { resolve_every: 64, max_sweeps: 50, tolerance: 1e-9 },
-            greedy_over: GreedyOver::All,
-        };
-        let run = |make: &(dyn Fn() -> Box<dyn Update> + Sync), threads: usize| {
-            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-            pool.install(|| {
-                let mut buffer = Buffer::new(Level::Full);
-                let job = Episodes { name: "ce", spec: &spec, seed: 11, tick: &|_| {} };
-                let out = explore(&model, job, &mut buffer, PolicySource::RobustCe, make());
-                (out, buffer.messages)
-            })
-        };
-        let ce = || CertaintyEquivalence::new(64, 50, 1e-9);
-        let (sequential, records) = run(&|| Box::new(OneByOne(ce())), 1);
-        assert!(sequential.q.updates.iter().sum::<u32>() > 1000, "the learner saw transitions");
-        for threads in [1, 3] {
-            let (blocked, blocked_records) = run(&|| Box::new(ce()), threads);
-            assert_eq!(blocked, sequential, "{threads} threads");
-            assert!(blocked_records == records, "{threads} threads: the records differ");
+        let mut learned = Vec::new();
+        for random_prefix in [0, 3] {
+            let spec = LearnerSpec {
+                belief: Prior::Uniform { low: 0.0, high: 1.0 },
+                initial: Initial::Start,
+                episodes: 1000,
+                step_cap: 20,
+                epsilon: Linear { start: 0.3, end: 0.05 },
+                alpha: Linear { start: 0.1, end: 0.1 },
+                method: LearnMethod::Ce { resolve_every: 64, max_sweeps: 50, tolerance: 1e-9 },
+                greedy_over: GreedyOver::All,
+                random_prefix,
+            };
+            let run = |make: &(dyn Fn() -> Box<dyn Update> + Sync), threads: usize| {
+                let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+                pool.install(|| {
+                    let mut buffer = Buffer::new(Level::Full);
+                    let job = Episodes { name: "ce", spec: &spec, seed: 11, tick: &|_| {} };
+                    let out = explore(&model, job, &mut buffer, PolicySource::RobustCe, make());
+                    (out, buffer.messages)
+                })
+            };
+            let ce = || CertaintyEquivalence::new(64, 50, 1e-9);
+            let (sequential, records) = run(&|| Box::new(OneByOne(ce())), 1);
+            assert!(sequential.q.updates.iter().sum::<u32>() > 1000, "the learner saw transitions");
+            for threads in [1, 3] {
+                let (blocked, blocked_records) = run(&|| Box::new(ce()), threads);
+                assert_eq!(blocked, sequential, "prefix {random_prefix}, {threads} threads");
+                assert!(blocked_records == records, "prefix {random_prefix}, {threads} threads: the records differ");
+            }
+            learned.push(sequential);
         }
+        assert_ne!(learned[0].q, learned[1].q, "a random prefix changes what the learner sees");
     }
 }

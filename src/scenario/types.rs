@@ -144,6 +144,15 @@ pub struct LearnerSpec {
     /// key hash as before.
     #[serde(default, skip_serializing_if = "GreedyOver::is_all")]
     pub greedy_over: GreedyOver,
+    /// Each episode first takes k uniformly random actions from its `initial` start, k uniform
+    /// in 0..=random_prefix, learning from them as from any transition; the step cap counts
+    /// only the steps after them (as J's `random_prefix`). A `train` start never touches the
+    /// workpiece, so without a prefix the learner sees the pressed and tilted states a tree
+    /// hands over in only where its own ε-greedy path goes (issue 10: robust-left's J there
+    /// reads improper). 0, the default, is no prefix and no draw; it is left out of the
+    /// canonical form, so scenarios without the key hash as before.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub random_prefix: u32,
 }
 
 /// The actions a learned policy's argmin runs over.
