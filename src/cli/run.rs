@@ -214,6 +214,10 @@ pub fn run(args: RunArgs) -> Result<()> {
             _ => println!("policies and J tables reused from {} (learn and J-table stages not run)", source.display()),
         }
     }
+    let unread: Vec<&str> = out.names.unread_trees().collect();
+    if !unread.is_empty() {
+        println!("not searched, as no row of the evaluation or of Figure 1 reads them: {}", unread.join(", "));
+    }
     println!();
     println!("{}", table1(&scenario, &table_rows(&out)));
     println!("{}", timings_md(&out.timings, threads, peak));

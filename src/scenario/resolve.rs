@@ -50,6 +50,9 @@ pub struct ResolvedTree {
 pub struct Names {
     policies: Vec<String>,
     trees: Vec<ResolvedTree>,
+    /// Per tree: whether a row of the evaluation or of Figure 1 reads it (as itself or through a
+    /// replanner). Only these are searched, and only their sets get J tables.
+    read: Vec<bool>,
     replanners: Vec<(String, TreeId)>,
 }
 
@@ -59,7 +62,7 @@ impl Names {
     pub fn of(s: &Scenario) -> Names {
         let mut policies: Vec<String> = s.policy_names().into_iter().map(String::from).collect();
         policies.sort();
-        let mut names = Names { policies, trees: Vec::new(), replanners: Vec::new() };
+        let mut names = Names { policies, trees: Vec::new(), read: Vec::new(), replanners: Vec::new() };
         for (name, spec) in &s.trees {
             let set = s.policy_sets[&spec.policy_set].iter().map(|p| names.policy(p)).collect();
             let leaf = match &spec.leaf {
@@ -69,6 +72,13 @@ impl Names {
             names.trees.push(ResolvedTree { name: name.clone(), spec: spec.clone(), set, leaf });
         }
         names.replanners = s.replanners.iter().map(|(name, r)| (name.clone(), names.tree(&r.tree))).collect();
+        names.read = vec![false; names.trees.len()];
+        let figure1 = s.evaluation.figure1.iter().flat_map(|f| &f.policies);
+        for row in s.evaluation.policies.iter().chain(figure1) {
+            if let Some(Row::Tree(tree) | Row::Replanner(tree)) = names.row(row) {
+                names.read[tree.0] = true;
+            }
+        }
         names
     }
 
@@ -110,14 +120,23 @@ impl Names {
         self.tree_of(id).set.iter().map(|p| self.policy_name(*p).to_string()).collect()
     }
 
-    /// Every tree, in name order.
+    /// Every tree a row reads, in name order: the trees a run searches. A tree no row of the
+    /// evaluation or of Figure 1 reads (the peg's p2-F outside `ci`) is left out, and with it
+    /// the J tables only its set needed (at paper size F's two tables are 13 % of the J stage's
+    /// CPU time); every other result is the same bytes.
     pub fn trees(&self) -> impl Iterator<Item = (TreeId, &ResolvedTree)> {
-        self.trees.iter().enumerate().map(|(i, t)| (TreeId(i), t))
+        self.trees.iter().enumerate().filter(|(i, _)| self.read[*i]).map(|(i, t)| (TreeId(i), t))
     }
 
-    /// The policies some tree's set holds, each once, in name order: those that need J tables.
+    /// The trees no row reads, in name order: defined in the scenario but not searched.
+    pub fn unread_trees(&self) -> impl Iterator<Item = &str> {
+        self.trees.iter().zip(&self.read).filter(|(_, read)| !**read).map(|(t, _)| t.name.as_str())
+    }
+
+    /// The policies the set of a tree the run searches holds, each once, in name order: those
+    /// that need J tables.
     pub fn in_policy_sets(&self) -> Vec<PolicyId> {
-        let mut ids: Vec<PolicyId> = self.trees.iter().flat_map(|t| t.set.iter().copied()).collect();
+        let mut ids: Vec<PolicyId> = self.trees().flat_map(|(_, t)| t.set.iter().copied()).collect();
         ids.sort();
         ids.dedup();
         ids
@@ -132,5 +151,50 @@ impl Names {
             return Some(Row::Replanner(*tree));
         }
         self.find_policy(name).map(Row::Policy)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    const PEG: &str = include_str!("../../scenarios/peg_in_hole.toml");
+    const TIGER: &str = include_str!("../../scenarios/tiger.toml");
+
+    /// The trees searched, the trees left out and the policies given J tables, by name, for a
+    /// scenario's text under `profile` and `overrides`.
+    fn searched(text: &str, profile: &str, overrides: &[&str]) -> (Vec<String>, Vec<String>, Vec<String>) {
+        let overrides: Vec<String> = overrides.iter().map(|o| o.to_string()).collect();
+        let scenario = crate::load_scenario_str_with(text, "scenario.toml", Some(profile), &overrides).unwrap();
+        let names = super::Names::of(&scenario);
+        let trees = names.trees().map(|(_, t)| t.name.clone()).collect();
+        let unread = names.unread_trees().map(String::from).collect();
+        let jtables = names.in_policy_sets().into_iter().map(|p| names.policy_name(p).to_string()).collect();
+        (trees, unread, jtables)
+    }
+
+    /// Only the trees a row reads are searched, and only their sets get J tables: the peg's
+    /// paper profile evaluates no row of F, so p2-F and the two fixed policies' tables are left
+    /// out; `ci` evaluates them; a Figure 1 panel or a replanner reads its tree.
+    #[test]
+    fn a_run_searches_only_the_trees_its_rows_read() {
+        let m2 = ["robust", "robust-left", "robust-left-mirror", "robust-mirror"];
+        let (trees, unread, jtables) = searched(PEG, "paper", &[]);
+        assert_eq!(trees, ["bamcp-M2", "p2-M1", "p3-M1", "p4-M1", "p4-M2", "p6-M2"]);
+        assert_eq!(unread, ["p2-F"]);
+        assert_eq!(jtables, m2);
+        let (trees, unread, jtables) = searched(PEG, "ci", &[]);
+        assert_eq!(trees, ["bamcp-M2", "p2-F", "p2-M1", "p3-M1", "p4-M1", "p4-M2", "p6-M2"]);
+        assert!(unread.is_empty());
+        assert_eq!(jtables, ["down", "feel", "robust", "robust-left", "robust-left-mirror", "robust-mirror"]);
+        // The rows Table 1's references name, and p6-M2 in Figure 1 only.
+        let rows = r#"evaluation.policies=["nominal", "robust", "p2-M1", "p3-M1", "p4-M1", "p4-M2"]"#;
+        let (trees, unread, jtables) = searched(PEG, "paper", &[rows, r#"evaluation.figure1.policies=["p6-M2"]"#]);
+        assert_eq!(trees, ["p2-M1", "p3-M1", "p4-M1", "p4-M2", "p6-M2"]);
+        assert_eq!(unread, ["bamcp-M2", "p2-F"]);
+        assert_eq!(jtables, m2);
+        let (trees, _, jtables) = searched(TIGER, "ci", &[r#"evaluation.policies=["robust", "replan-M"]"#]);
+        assert_eq!(trees, ["tree-d3"]);
+        assert_eq!(jtables, ["listen-then-open", "open-left", "open-right"]);
+        let (trees, unread, jtables) = searched(TIGER, "ci", &[r#"evaluation.policies=["robust"]"#]);
+        assert_eq!((trees.len(), unread.len(), jtables.len()), (0, 3, 0));
     }
 }
