@@ -114,6 +114,7 @@ impl LoggedTree {
 
     /// Tree `name` of the run (default: the first tree Table 1 evaluates, else the first by name).
     pub fn read(model: &dyn Describe, log: &RunLog, scenario: &Scenario, name: Option<&str>) -> Result<LoggedTree> {
+        let names = Names::of(scenario);
         let name = match name {
             Some(n) => n.to_string(),
             None => scenario
@@ -121,12 +122,19 @@ impl LoggedTree {
                 .policies
                 .iter()
                 .find(|p| scenario.trees.contains_key(*p))
-                .or_else(|| scenario.trees.keys().next())
                 .cloned()
+                .or_else(|| names.trees().next().map(|(_, t)| t.name.clone()))
                 .ok_or_else(|| Error::Usage("the run has no trees".into()))?,
         };
+        if names.unread_trees().any(|t| t == name) {
+            let searched: Vec<&str> = names.trees().map(|(_, t)| t.name.as_str()).collect();
+            return Err(Error::Usage(format!(
+                "{}: tree `{name}` is in the scenario but the run did not search it, as no row of the evaluation or of Figure 1 reads it (searched: {})",
+                log.file,
+                searched.join(", ")
+            )));
+        }
         let tree = log.tree(scenario, model.num_states(), &name)?;
-        let names = Names::of(scenario);
         let id = names.tree(&name);
         let resolved = names.tree_of(id);
         let set = names.set_names(id);

@@ -163,7 +163,8 @@ mod tests {
     /// scenario's text under `profile` and `overrides`.
     fn searched(text: &str, profile: &str, overrides: &[&str]) -> (Vec<String>, Vec<String>, Vec<String>) {
         let overrides: Vec<String> = overrides.iter().map(|o| o.to_string()).collect();
-        let scenario = crate::load_scenario_str_with(text, "scenario.toml", Some(profile), &overrides).unwrap();
+        // The model's own checks are downstream of `scenario` and beside the point here.
+        let scenario = super::super::load_str_with(text, "scenario.toml", Some(profile), &overrides, &|_| Ok(())).unwrap();
         let names = super::Names::of(&scenario);
         let trees = names.trees().map(|(_, t)| t.name.clone()).collect();
         let unread = names.unread_trees().map(String::from).collect();

@@ -125,6 +125,30 @@ fn tree_dot_is_a_graph_and_bad_paths_are_usage_errors() {
     assert!(err.contains("no tree `nope`"), "{err}");
 }
 
+/// A tree no row reads is not searched: the run says so, its digests hold no `tree/` entry for
+/// it, and `tenon tree` names it as left out rather than missing.
+#[test]
+fn a_tree_no_row_reads_is_left_out_and_tenon_tree_says_so() {
+    let dir = std::env::temp_dir().join(format!("tenon-cli-unread-{}", std::process::id()));
+    let scenario = root().join("scenarios/tiger.toml");
+    let rows = r#"evaluation.policies=["robust", "tree-d3"]"#;
+    let (code, out, err) = tenon(&["run", scenario.to_str().unwrap(), "--profile", "ci", "--set", rows, "--out", dir.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("not searched, as no row of the evaluation or of Figure 1 reads them: bamcp-d3, tree-d3-pooled"), "{out}");
+    let digests = std::fs::read_to_string(dir.join("digests.json")).unwrap();
+    assert!(
+        digests.contains("\"tree/tree-d3\"") && !digests.contains("tree/bamcp-d3") && !digests.contains("tree/tree-d3-pooled"),
+        "{digests}"
+    );
+    let (code, _, err) = tenon(&["tree", dir.to_str().unwrap(), "--tree", "bamcp-d3"]);
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("tree `bamcp-d3` is in the scenario but the run did not search it") && err.contains("(searched: tree-d3)"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 #[test]
 fn report_reproduces_table1_from_the_log() {
     let written = std::fs::read_to_string(tiger_run().join("table1.md")).unwrap();
