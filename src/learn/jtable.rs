@@ -15,6 +15,7 @@
 //! `truncated_cost` to every cost-to-go in it. `fallback_visits` pseudo-visits at the fallback
 //! value lean an entry of few visits toward it. The visit count behind every entry is kept and logged.
 
+use super::Prefix;
 use super::policy::Policy;
 use crate::grid::{self, ThetaGrid};
 use crate::model::{Driver, Model, Outcome, Step, simulate};
@@ -165,18 +166,16 @@ pub struct QFallback<'a> {
 /// step after the prefix.
 struct Visits<'a> {
     policy: &'a Policy,
-    prefix: u32,
-    taken: u32,
+    prefix: Prefix,
     visited: Vec<(u32, f64)>,
 }
 
 impl<M: Model> Driver<M> for Visits<'_> {
     fn act(&mut self, model: &M, s: u32, _x: &M::State, rng: &mut Stream) -> u32 {
-        self.taken += 1;
-        if self.taken <= self.prefix { rng.below(model.actions().len() as u32) } else { self.policy.act(s) }
+        if self.prefix.take() { rng.below(model.actions().len() as u32) } else { self.policy.act(s) }
     }
     fn after(&mut self, step: &Step<'_, M::State>) {
-        if step.t >= self.prefix {
+        if step.t >= self.prefix.length {
             self.visited.push((step.s, step.transition.cost));
         }
     }
@@ -192,7 +191,7 @@ fn estimate_cell_row<M: Model>(input: &JTableInput<'_, M>, cell: usize, fallback
     let mut visits = vec![0u32; states];
     let mut transitions = 0u64;
     if theta_grid.mass[cell] > 0.0 {
-        let mut visits_of = Visits { policy, prefix: 0, taken: 0, visited: Vec::with_capacity(spec.step_cap as usize) };
+        let mut visits_of = Visits { policy, prefix: Prefix { length: 0, taken: 0 }, visited: Vec::with_capacity(spec.step_cap as usize) };
         for k in 0..spec.episodes_per_cell {
             let index = ((cell as u64) << 32) | u64::from(k);
             let mut rng = if spec.common_draws {
@@ -202,11 +201,9 @@ fn estimate_cell_row<M: Model>(input: &JTableInput<'_, M>, cell: usize, fallback
             };
             let theta = grid::sample_in_cell(prior, theta_grid, cell, &mut rng);
             let start = model.initial(spec.initial, theta, &mut rng);
-            // No draw without a prefix: a scenario without the key keeps its streams.
-            visits_of.prefix = if spec.random_prefix > 0 { rng.below(spec.random_prefix + 1) } else { 0 };
-            visits_of.taken = 0;
+            visits_of.prefix = Prefix::draw(spec.random_prefix, &mut rng);
             visits_of.visited.clear();
-            let ending = simulate(model, theta, start, visits_of.prefix + spec.step_cap, &mut rng, &mut visits_of);
+            let ending = simulate(model, theta, start, visits_of.prefix.length + spec.step_cap, &mut rng, &mut visits_of);
             transitions += u64::from(ending.steps);
             let mut to_go = if ending.outcome != Outcome::Running { 0.0 } else { spec.truncated_cost };
             for (s, cost) in visits_of.visited.iter().rev() {

@@ -18,3 +18,26 @@ use crate::rng::Stream;
 pub fn rollout<M: Model>(model: &M, policy: &Policy, theta: f64, x: &M::State, step_cap: u32, rng: &mut Stream) -> Ending {
     simulate(model, theta, x.clone(), step_cap, rng, &mut { policy })
 }
+
+/// An episode's random prefix (J's and the learners' `random_prefix`): its first `length`
+/// actions are uniform, then the episode's own rule acts.
+#[derive(Clone, Copy)]
+struct Prefix {
+    length: u32,
+    taken: u32,
+}
+
+impl Prefix {
+    /// A length uniform in 0..=max; no draw for max = 0, so a scenario without the key keeps
+    /// its streams.
+    fn draw(max: u32, rng: &mut Stream) -> Prefix {
+        Prefix { length: if max > 0 { rng.below(max + 1) } else { 0 }, taken: 0 }
+    }
+
+    /// Whether this action is still one of the prefix's (counting it if so).
+    fn take(&mut self) -> bool {
+        let within = self.taken < self.length;
+        self.taken += u32::from(within);
+        within
+    }
+}

@@ -2,6 +2,7 @@
 //! draws θ from the learner's belief and an initial state from the model, so the greedy policy
 //! minimises the expected cost over that belief.
 
+use super::Prefix;
 use super::certainty_equivalence::CertaintyEquivalence;
 use super::policy::{Policy, PolicySource, greedy_actions};
 use crate::grid;
@@ -146,23 +147,9 @@ fn choose(q: &QTable, epsilon: f64, s: u32, rng: &mut Stream) -> u32 {
     if rng.bernoulli(epsilon) { rng.below(q.actions) } else { q.best_action(s) }
 }
 
-/// An episode's random prefix (`LearnerSpec::random_prefix`): how many of its first actions are
-/// uniform, and how many it has taken.
-#[derive(Clone, Copy)]
-struct Prefix {
-    length: u32,
-    taken: u32,
-}
-
-impl Prefix {
-    /// A uniform action while the prefix lasts, then ε-greedy on `q`.
-    fn choose(&mut self, q: &QTable, epsilon: f64, s: u32, rng: &mut Stream) -> u32 {
-        if self.taken < self.length {
-            self.taken += 1;
-            return rng.below(q.actions);
-        }
-        choose(q, epsilon, s, rng)
-    }
+/// A uniform action while the episode's random prefix lasts, then ε-greedy on `q`.
+fn choose_after(prefix: &mut Prefix, q: &QTable, epsilon: f64, s: u32, rng: &mut Stream) -> u32 {
+    if prefix.take() { rng.below(q.actions) } else { choose(q, epsilon, s, rng) }
 }
 
 /// Where an episode's transitions are logged.
@@ -192,7 +179,7 @@ struct Explorer<'a, R: Recorder> {
 
 impl<M: Model, R: Recorder> Driver<M> for Explorer<'_, R> {
     fn act(&mut self, _model: &M, s: u32, _x: &M::State, rng: &mut Stream) -> u32 {
-        self.prefix.choose(self.q, self.epsilon, s, rng)
+        choose_after(&mut self.prefix, self.q, self.epsilon, s, rng)
     }
 
     fn after(&mut self, step: &Step<'_, M::State>) {
@@ -217,7 +204,7 @@ struct FrozenExplorer<'a, R: Recorder> {
 
 impl<M: Model, R: Recorder> Driver<M> for FrozenExplorer<'_, R> {
     fn act(&mut self, _model: &M, s: u32, _x: &M::State, rng: &mut Stream) -> u32 {
-        self.prefix.choose(self.q, self.epsilon, s, rng)
+        choose_after(&mut self.prefix, self.q, self.epsilon, s, rng)
     }
 
     fn after(&mut self, step: &Step<'_, M::State>) {
@@ -246,9 +233,8 @@ fn explore<M: Model>(
         let mut rng = Stream::derive(seed, "learn", name, u64::from(episode));
         let theta = grid::sample(&spec.belief, &mut rng);
         let x = model.initial(spec.initial, theta, &mut rng);
-        // No draw without a prefix: a scenario without the key keeps its streams.
-        let length = if spec.random_prefix > 0 { rng.below(spec.random_prefix + 1) } else { 0 };
-        (rng, theta, x, Prefix { length, taken: 0 })
+        let prefix = Prefix::draw(spec.random_prefix, &mut rng);
+        (rng, theta, x, prefix)
     };
     let block = update.frozen_blocks().unwrap_or(1).max(1);
     for first in (0..spec.episodes).step_by(block as usize) {

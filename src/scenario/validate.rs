@@ -197,13 +197,7 @@ pub fn validate(s: &Scenario) -> Check {
         count(&format!("{p}.step_cap"), l.step_cap, limits::STEP_CAP)?;
         probability(&format!("{p}.epsilon.start"), l.epsilon.start)?;
         probability(&format!("{p}.epsilon.end"), l.epsilon.end)?;
-        if l.random_prefix > limits::DEPTH {
-            return Err(Invalid::at(
-                &format!("{p}.random_prefix"),
-                format!("at most {} random actions", limits::DEPTH),
-                l.random_prefix.to_string(),
-            ));
-        }
+        count_or_zero(&format!("{p}.random_prefix"), l.random_prefix, limits::DEPTH)?;
         if let LearnMethod::Ce { resolve_every, max_sweeps, tolerance } = &l.method {
             count(&format!("{p}.method.resolve_every"), *resolve_every, limits::SWEEPS)?;
             count(&format!("{p}.method.max_sweeps"), *max_sweeps, limits::SWEEPS)?;
