@@ -134,12 +134,21 @@ fn main() -> tenon::Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let dir = PathBuf::from(args.first().map_or("runs/peg_in_hole-paper-20180625", String::as_str));
     let set = args.get(1).map_or("M2", String::as_str);
-    let depth: u32 = args.get(2).map_or(4, |d| d.parse().expect("depth: a whole number"));
+    let depth: u32 = match args.get(2) {
+        None => 4,
+        Some(d) => d.parse().map_err(|_| tenon::Error::Usage(format!("depth: expected a whole number, found {d:?}")))?,
+    };
     let log = tenon::log::read_run(&dir.join("run.mcap"))?;
     let s = log.scenario()?;
-    let ModelSpec::PegInHole(p) = &s.model else { panic!("{}: not a peg-in-hole run", dir.display()) };
+    let ModelSpec::PegInHole(p) = &s.model else {
+        return Err(tenon::Error::Usage(format!("{}: expected a peg-in-hole run", dir.display())));
+    };
+    let Some(set_members) = s.policy_sets.get(set) else {
+        let known: Vec<&str> = s.policy_sets.keys().map(String::as_str).collect();
+        return Err(tenon::Error::Usage(format!("set {set:?}: expected one of the run's policy sets ({})", known.join(", "))));
+    };
     let m = PegInHole::new(p, s.state_grid.as_ref().unwrap(), &s.costs);
-    let members: Vec<Policy> = s.policy_sets[set].iter().map(|n| log.policy(n)).collect::<tenon::Result<_>>()?;
+    let members: Vec<Policy> = set_members.iter().map(|n| log.policy(n)).collect::<tenon::Result<_>>()?;
     let (cap, fail) = (s.evaluation.step_cap, s.costs.outside);
     let thetas: Vec<f64> = (0..40).map(|k| -0.00195 + 1e-4 * f64::from(k)).collect();
     let all: Vec<Paths> = thetas.par_iter().map(|&theta| paths(&m, &members, theta, depth, cap)).collect();
@@ -156,7 +165,7 @@ fn main() -> tenon::Result<()> {
     let mut unknown = vec![None; thetas.len()];
     let everyone: Vec<usize> = (0..thetas.len()).collect();
     plan(&all, &everyone, 0, 0, depth, fail, &mut unknown);
-    println!("depth {depth} over {set} ({}), step cap {cap}, θ at the 40 bin centres on [−2, 2] mm:", s.policy_sets[set].join(", "));
+    println!("depth {depth} over {set} ({}), step cap {cap}, θ at the 40 bin centres on [−2, 2] mm:", set_members.join(", "));
     println!("  θ mm    known  unknown (Bayes-optimal plan)");
     let show = |v: Option<u32>| v.map_or_else(|| "fail".to_string(), |v| v.to_string());
     for (k, theta) in thetas.iter().enumerate() {
