@@ -10,14 +10,8 @@ use std::time::{Duration, Instant};
 use tenon::learn::learn;
 use tenon::model::PegInHole;
 use tenon::record::NullRecorder;
-use tenon::scenario::{ModelSpec, Scenario};
 
 const EPISODES: u32 = 500;
-
-fn model(s: &Scenario) -> PegInHole {
-    let ModelSpec::PegInHole(p) = &s.model else { unreachable!() };
-    PegInHole::new(p, s.state_grid.as_ref().unwrap(), &s.costs)
-}
 
 fn learning(c: &mut Criterion) {
     let s = tenon::load_scenario(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/peg_in_hole.toml"), None).unwrap();
@@ -26,7 +20,7 @@ fn learning(c: &mut Criterion) {
     let one_core = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
     let run = |m: PegInHole| one_core.install(|| learn(&m, "robust", &spec, s.seed, &mut NullRecorder, &|_| {}));
     let start = Instant::now();
-    let out = run(model(&s));
+    let out = run(PegInHole::of(&s).unwrap());
     let seconds = start.elapsed().as_secs_f64();
     eprintln!(
         "peg_in_hole robust CE learner: {EPISODES} episodes, {:.1} transitions per episode, {:.1} µs per transition (physics, memo and re-solves), {:.0} episodes/s",
@@ -39,7 +33,9 @@ fn learning(c: &mut Criterion) {
     group.sample_size(10);
     // Ten passes of ≈ 2 s each.
     group.measurement_time(Duration::from_secs(20));
-    group.bench_function("peg_in_hole robust CE (episodes)", |b| b.iter_batched(|| model(&s), run, BatchSize::PerIteration));
+    group.bench_function("peg_in_hole robust CE (episodes)", |b| {
+        b.iter_batched(|| PegInHole::of(&s).unwrap(), run, BatchSize::PerIteration)
+    });
     group.finish();
 }
 

@@ -12,22 +12,16 @@ use tenon::model::{Model, PegInHole};
 use tenon::plan::{SearchInput, search};
 use tenon::record::NullRecorder;
 use tenon::rng::Stream;
-use tenon::scenario::{ModelSpec, Scenario};
 
 const SIMULATIONS: u32 = 1_000;
 const DEPTH: u32 = 4;
-
-fn model(s: &Scenario) -> PegInHole {
-    let ModelSpec::PegInHole(p) = &s.model else { unreachable!() };
-    PegInHole::new(p, s.state_grid.as_ref().unwrap(), &s.costs)
-}
 
 fn peg_tree(c: &mut Criterion) {
     let s = tenon::load_scenario(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/peg_in_hole.toml"), None).unwrap();
     let grid = ThetaGrid::new(&s.theta.grid.edges, &s.theta.prior);
     let mut spec = s.trees["p2-F"].clone();
     (spec.depth, spec.simulations) = (DEPTH, SIMULATIONS);
-    let m = model(&s);
+    let m = PegInHole::of(&s).unwrap();
     let policies: Vec<Policy> =
         s.policy_sets[&spec.policy_set].iter().map(|p| fixed_policy(&m, p, &s.fixed_policies[p], s.state_grid.as_ref())).collect();
     let mut jspec = s.jtables.clone();
@@ -55,7 +49,7 @@ fn peg_tree(c: &mut Criterion) {
     group.sample_size(10);
     group.bench_function("peg_in_hole F tree, depth 4 (simulations)", |b| {
         b.iter_batched(
-            || model(&s),
+            || PegInHole::of(&s).unwrap(),
             |m| {
                 let input = SearchInput {
                     model: &m,

@@ -8,7 +8,6 @@ use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use std::path::Path;
 use std::time::Instant;
 use tenon::model::{PegInHole, PegState};
-use tenon::scenario::ModelSpec;
 
 const SAMPLES: usize = 200;
 
@@ -45,8 +44,7 @@ fn split(m: &PegInHole, work: &[(f64, PegState, u32)]) {
 
 fn transition(c: &mut Criterion) {
     let s = tenon::load_scenario(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/peg_in_hole.toml"), None).unwrap();
-    let ModelSpec::PegInHole(p) = &s.model else { unreachable!() };
-    let m = PegInHole::new(p, s.state_grid.as_ref().unwrap(), &s.costs);
+    let m = PegInHole::of(&s).unwrap();
     let work = workload(&m);
     split(&m, &work);
     let mut group = c.benchmark_group("transition");

@@ -20,7 +20,7 @@ use std::path::PathBuf;
 use tenon::learn::{Policy, rollout};
 use tenon::model::{Describe, Model, Outcome, PegInHole, PegState, observe};
 use tenon::rng::Stream;
-use tenon::scenario::{Initial, ModelSpec};
+use tenon::scenario::Initial;
 
 /// One θ's view of the depth-D action tree: for each prefix (actions in base 6, first action
 /// most significant), the observations along it and either where it ended early or every
@@ -140,14 +140,13 @@ fn main() -> tenon::Result<()> {
     };
     let log = tenon::log::read_run(&dir.join("run.mcap"))?;
     let s = log.scenario()?;
-    let ModelSpec::PegInHole(p) = &s.model else {
+    let Some(m) = PegInHole::of(&s) else {
         return Err(tenon::Error::Usage(format!("{}: expected a peg-in-hole run", dir.display())));
     };
     let Some(set_members) = s.policy_sets.get(set) else {
         let known: Vec<&str> = s.policy_sets.keys().map(String::as_str).collect();
         return Err(tenon::Error::Usage(format!("set {set:?}: expected one of the run's policy sets ({})", known.join(", "))));
     };
-    let m = PegInHole::new(p, s.state_grid.as_ref().unwrap(), &s.costs);
     let members: Vec<Policy> = set_members.iter().map(|n| log.policy(n)).collect::<tenon::Result<_>>()?;
     let (cap, fail) = (s.evaluation.step_cap, s.costs.outside);
     let thetas: Vec<f64> = (0..40).map(|k| -0.00195 + 1e-4 * f64::from(k)).collect();

@@ -11,7 +11,7 @@ use crate::model::{Describe, Model, Outcome, PegInHole, PegState};
 use crate::pipeline::{RunOutput, controller_for};
 use crate::report::{Panel, figure1_svg, write_figure};
 use crate::rng::Stream;
-use crate::scenario::{Initial, ModelSpec, Scenario};
+use crate::scenario::{Initial, Scenario};
 use clap::Args;
 use std::path::{Path, PathBuf};
 
@@ -47,10 +47,7 @@ pub struct Drawn {
 }
 
 fn peg_model(scenario: &Scenario) -> Result<PegInHole> {
-    match &scenario.model {
-        ModelSpec::PegInHole(params) => Ok(PegInHole::new(params, scenario.state_grid.as_ref().expect("checked"), &scenario.costs)),
-        _ => Err(Error::Usage(format!("render draws the peg-in-hole model; `{}` is another model", scenario.name))),
-    }
+    PegInHole::of(scenario).ok_or_else(|| Error::Usage(format!("render draws the peg-in-hole model; `{}` is another model", scenario.name)))
 }
 
 pub fn render(args: RenderArgs) -> Result<()> {

@@ -191,7 +191,7 @@ fn estimate_cell_row<M: Model>(input: &JTableInput<'_, M>, cell: usize, fallback
     let mut visits = vec![0u32; states];
     let mut transitions = 0u64;
     if theta_grid.mass[cell] > 0.0 {
-        let mut visits_of = Visits { policy, prefix: Prefix { length: 0, taken: 0 }, visited: Vec::with_capacity(spec.step_cap as usize) };
+        let mut visits_of = Visits { policy, prefix: Prefix::default(), visited: Vec::with_capacity(spec.step_cap as usize) };
         for k in 0..spec.episodes_per_cell {
             let index = ((cell as u64) << 32) | u64::from(k);
             let mut rng = if spec.common_draws {

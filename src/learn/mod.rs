@@ -21,7 +21,7 @@ pub fn rollout<M: Model>(model: &M, policy: &Policy, theta: f64, x: &M::State, s
 
 /// An episode's random prefix (J's and the learners' `random_prefix`): its first `length`
 /// actions are uniform, then the episode's own rule acts.
-#[derive(Clone, Copy)]
+#[derive(Clone, Copy, Default)]
 struct Prefix {
     length: u32,
     taken: u32,

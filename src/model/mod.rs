@@ -182,10 +182,7 @@ fn build(scenario: &Scenario) -> Built {
         ModelSpec::Chain { length, crawl_success, probe_cost } => {
             Built::Chain(Chain::new(*length, *crawl_success, *probe_cost, &scenario.costs))
         }
-        ModelSpec::PegInHole(params) => {
-            let grid = scenario.state_grid.as_ref().expect("checked: the peg model has a state grid");
-            Built::PegInHole(Box::new(PegInHole::new(params, grid, &scenario.costs)))
-        }
+        ModelSpec::PegInHole(_) => Built::PegInHole(Box::new(PegInHole::of(scenario).expect("a peg scenario"))),
     }
 }
 

@@ -97,6 +97,17 @@ fn tip(a: &[f64; 3]) -> TipPose {
 }
 
 impl PegInHole {
+    /// The scenario's peg model, or `None` if the scenario is of another model. A checked peg
+    /// scenario has a state grid.
+    pub fn of(scenario: &crate::Scenario) -> Option<PegInHole> {
+        match &scenario.model {
+            crate::scenario::ModelSpec::PegInHole(p) => {
+                Some(PegInHole::new(p, scenario.state_grid.as_ref().expect("checked: the peg model has a state grid"), &scenario.costs))
+            }
+            _ => None,
+        }
+    }
+
     pub fn new(p: &PegParams, grid: &StateGridSpec, costs: &Costs) -> PegInHole {
         // Every value that differs from rapier's default was needed at millimetre scale
         // (PEG_IN_HOLE.md Appendix A.2d): stiff contacts, no contact recycling, friction in
