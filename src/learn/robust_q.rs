@@ -10,7 +10,7 @@ use crate::lanes::Ordered;
 use crate::model::{Driver, Model, Step, simulate};
 use crate::record::{RecordExt, Recorder, Stage, Topic};
 use crate::rng::Stream;
-use crate::scenario::{LearnMethod, LearnerSpec, Linear};
+use crate::scenario::{GreedyOver, LastSolve, LearnMethod, LearnerSpec, Linear};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -127,11 +127,21 @@ pub fn learn<M: Model>(
 ) -> LearnOutput {
     let (source, update): (PolicySource, Box<dyn Update>) = match &spec.method {
         LearnMethod::Q => (PolicySource::RobustQ, Box::new(TemporalDifference)),
-        LearnMethod::Ce { resolve_every, max_sweeps, tolerance } => {
-            (PolicySource::RobustCe, Box::new(CertaintyEquivalence::new(*resolve_every, *max_sweeps, *tolerance)))
-        }
+        LearnMethod::Ce { resolve_every, max_sweeps, tolerance, last_solve } => (
+            PolicySource::RobustCe,
+            Box::new(CertaintyEquivalence::new(*resolve_every, *max_sweeps, *tolerance).with_last_solve(*last_solve)),
+        ),
     };
     explore(model, Episodes { name, spec, seed, tick }, rec, source, update)
+}
+
+/// The actions the learned policy's argmin runs over: the spec's, or the tried ones after a last
+/// re-solve that values only those.
+fn greedy_over(spec: &LearnerSpec) -> GreedyOver {
+    match spec.method {
+        LearnMethod::Ce { last_solve: LastSolve::Tried, .. } => GreedyOver::Tried,
+        _ => spec.greedy_over,
+    }
 }
 
 /// What the episode loop needs to know besides the model.
@@ -290,7 +300,7 @@ fn explore<M: Model>(
             update.episode_end(&mut q, episode, episode + 1 == spec.episodes);
         }
     }
-    let policy = Policy { name: name.to_string(), source, actions: greedy_actions(&q, spec.greedy_over) };
+    let policy = Policy { name: name.to_string(), source, actions: greedy_actions(&q, greedy_over(spec)) };
     LearnOutput { q, policy, transitions }
 }
 
@@ -299,7 +309,7 @@ mod tests {
     use super::*;
     use crate::model::Tiger;
     use crate::record::{Buffer, Level};
-    use crate::scenario::{Costs, GreedyOver, Initial, Prior};
+    use crate::scenario::{Costs, Initial, Prior};
 
     /// Certainty equivalence without frozen blocks: the episode-by-episode loop.
     struct OneByOne(CertaintyEquivalence);
@@ -347,7 +357,7 @@ mod tests {
                 step_cap: 20,
                 epsilon: Linear { start: 0.3, end: 0.05 },
                 alpha: Linear { start: 0.1, end: 0.1 },
-                method: LearnMethod::Ce { resolve_every: 64, max_sweeps: 50, tolerance: 1e-9 },
+                method: LearnMethod::Ce { resolve_every: 64, max_sweeps: 50, tolerance: 1e-9, last_solve: LastSolve::Optimistic },
                 greedy_over: GreedyOver::All,
                 random_prefix,
             };

@@ -180,7 +180,38 @@ pub enum LearnMethod {
     /// (s, u, s'), and every `resolve_every` episodes re-solve Q on the estimated model by
     /// Gauss-Seidel sweeps over visited (s, u) in index order (at most `max_sweeps`, until the
     /// largest change is below `tolerance`). Unvisited (s, u) stay 0, which keeps exploring.
-    Ce { resolve_every: u32, max_sweeps: u32, tolerance: f64 },
+    Ce {
+        resolve_every: u32,
+        max_sweeps: u32,
+        tolerance: f64,
+        /// What the re-solve after the last episode assumes of the actions never tried (see
+        /// [`LastSolve`]). The default is left out of the canonical form, so scenarios without
+        /// the key hash as before.
+        #[serde(default, skip_serializing_if = "LastSolve::is_optimistic")]
+        last_solve: LastSolve,
+    },
+}
+
+/// The certainty-equivalence learner's last re-solve. `optimistic`, the default, is every other
+/// re-solve: an untried (s, u) reads Q = 0, which is what makes the learner explore, but it also
+/// makes every state with an untried action read as free to the states that lead there, so the
+/// final greedy policy steers towards the parts of the model it knows least. `tried` exploits:
+/// the last re-solve takes each successor's minimum over the actions tried there only, values a
+/// successor never acted from at the largest transition cost the learner has seen (leaving S,
+/// once it has been seen), and the learned policy's argmin runs over the tried actions
+/// (`greedy_over = "tried"` implied), so the policy keeps to what it has tried.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LastSolve {
+    #[default]
+    Optimistic,
+    Tried,
+}
+
+impl LastSolve {
+    fn is_optimistic(&self) -> bool {
+        *self == LastSolve::Optimistic
+    }
 }
 
 /// A value that moves linearly from `start` (first episode) to `end` (last episode).

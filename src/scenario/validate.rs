@@ -198,7 +198,7 @@ pub fn validate(s: &Scenario) -> Check {
         probability(&format!("{p}.epsilon.start"), l.epsilon.start)?;
         probability(&format!("{p}.epsilon.end"), l.epsilon.end)?;
         count_or_zero(&format!("{p}.random_prefix"), l.random_prefix, limits::DEPTH)?;
-        if let LearnMethod::Ce { resolve_every, max_sweeps, tolerance } = &l.method {
+        if let LearnMethod::Ce { resolve_every, max_sweeps, tolerance, .. } = &l.method {
             count(&format!("{p}.method.resolve_every"), *resolve_every, limits::SWEEPS)?;
             count(&format!("{p}.method.max_sweeps"), *max_sweeps, limits::SWEEPS)?;
             if !(tolerance.is_finite() && *tolerance > 0.0) {

@@ -352,3 +352,9 @@ fn refinement_rounds_must_be_counted_and_need_the_plain_mean() {
         "expected the name of a tree with a Bayesian leaf (tree-d3, tree-d3-pooled), found `tree-d4`",
     );
 }
+
+#[test]
+fn an_unknown_last_solve_names_the_two_that_exist() {
+    let e = check_broken_in("peg_in_hole", "last-solve", "tolerance = 0.001 }", "tolerance = 0.001, last_solve = \"pessimistic\" }");
+    assert_names(&e, 119, "learners.nominal.method", "expected `optimistic` or `tried`, found unknown variant `pessimistic`");
+}
