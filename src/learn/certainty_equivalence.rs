@@ -135,8 +135,8 @@ mod tests {
     }
 
     /// The same model with `LastSolve::Tried`: the last re-solve takes s0's minimum over its one
-    /// tried action, so the loop (1, 1) costs 1 + Q(0, 0) = 3 instead of reading the untried
-    /// (0, 1) as free; a successor never acted from reads the largest cost seen.
+    /// tried action, so the loop (1, 1) costs 1 + Q(0, 0) instead of reading the untried (0, 1)
+    /// as free; a successor never acted from (s2, reached once) reads the largest cost seen.
     #[test]
     fn the_tried_last_solve_values_only_tried_actions() {
         let mut q = QTable::new(3, 2);
