@@ -54,7 +54,7 @@ impl CertaintyEquivalence {
         if !tried {
             return q.min_value(o);
         }
-        (0..q.actions).filter(|&u| q.updates[q.at(o, u)] > 0).map(|u| q.value(o, u)).reduce(f64::min).unwrap_or(self.worst_cost)
+        q.min_tried_value(o).unwrap_or(self.worst_cost)
     }
 
     /// Gauss-Seidel on the estimated model; returns the sweeps used.

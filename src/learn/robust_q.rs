@@ -64,6 +64,12 @@ impl QTable {
         best.map_or_else(|| self.best_action(s), |u| u as u32)
     }
 
+    /// min_u Q(s, u) over the actions with at least one update in `s`; `None` where none has one.
+    pub fn min_tried_value(&self, s: u32) -> Option<f64> {
+        let tried = self.updates[self.at(s, 0)..self.at(s, 0) + self.actions as usize].iter().any(|&n| n > 0);
+        tried.then(|| self.value(s, self.best_tried_action(s)))
+    }
+
     pub fn min_value(&self, s: u32) -> f64 {
         self.value(s, self.best_action(s))
     }
