@@ -195,6 +195,7 @@ pub fn run(args: RunArgs) -> Result<()> {
         physics_steps: out.timings.iter().map(|t| t.physics_steps).sum(),
         hold_caps: out.timings.iter().map(|t| t.hold_caps).sum(),
         remembered: out.timings.iter().map(|t| t.remembered).sum(),
+        alone_steps: out.timings.iter().map(|t| t.alone_steps).sum(),
         cpu_s: crate::pipeline::process_cpu_seconds(),
         // Each stage restarts the peak, so the run's is the largest of theirs and the log's.
         peak_memory_bytes: out.timings.iter().map(|t| t.peak_memory_bytes).max().unwrap_or(0).max(crate::pipeline::peak_memory_bytes()),

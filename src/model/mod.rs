@@ -4,6 +4,7 @@
 //! algorithms can be checked against ground truth.
 
 mod chain;
+mod free_body;
 mod free_space;
 pub mod peg_in_hole;
 mod simulate;
@@ -137,6 +138,9 @@ pub struct Work {
     /// Transitions answered from memory instead of simulated (peg: free-space transitions, and
     /// transitions an episode had already taken).
     pub remembered: u64,
+    /// Physics steps of simulated transitions taken without the physics engine's world (peg: a
+    /// peg clear of the workpiece stepped alone, the same bits); part of `physics_steps`.
+    pub alone_steps: u64,
 }
 
 /// The discrete outcome of a transition: the next discrete state, or GOAL / OUTSIDE.

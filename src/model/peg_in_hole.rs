@@ -8,12 +8,14 @@
 //! rest, zero velocity, hand pose), so it is a pure function of (θ, state, action) and any
 //! logged transition can be re-run on its own.
 
+use super::free_body::{FreeBody, FreeBodyConstants};
 use super::free_space::FreeSpace;
 use super::wrist::{TipPose, Vector2, Wrist};
 use super::{Describe, ExactKey, Model, Outcome, Transition, Work};
 use crate::grid::StateGrid;
 use crate::rng::Stream;
 use crate::scenario::{Costs, Initial, PegParams, StateGridSpec};
+use rapier2d_f64::math::Rotation;
 use rapier2d_f64::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -63,6 +65,99 @@ pub struct PegInHole {
     repeats: AtomicU64,
     /// Transitions that never came near the workpiece, by their inputs' bits.
     free: FreeSpace,
+    /// The peg's mass properties and the world's parameters as rapier holds them, for stepping
+    /// a peg clear of the workpiece without rapier ([`FreeBody`]); `None` would mean rapier
+    /// always (a body setting `FreeBody` does not repeat).
+    free_body: Option<FreeBodyConstants>,
+    /// Physics steps that [`FreeBody`] took instead of rapier: of transitions (counted in
+    /// `steps_taken` too), and of hangs.
+    alone_steps: AtomicU64,
+    alone_hang_steps: AtomicU64,
+}
+
+/// Which body a transition runs on.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Engine {
+    /// rapier for every step.
+    Rapier,
+    /// [`FreeBody`] while the peg is clear of the workpiece for every θ, rapier from the start
+    /// of the transition once it is not; the same bits either way.
+    FreeWhenClear,
+}
+
+/// The peg's rigid body: rapier's, in a world with the workpiece, or the same body alone.
+trait PegBody {
+    /// (linear velocity, angular velocity, world centre of mass) now.
+    fn motion(&self) -> (Vector, f64, Vector);
+    /// Replaces the applied wrench: `force` at the world point `point`, and `torque`.
+    fn apply(&mut self, force: Vector, point: Vector, torque: f64);
+    /// One physics step; `false` if this body cannot take it exactly (the caller falls back).
+    fn step(&mut self) -> bool;
+    /// (rotation, translation) of the body's frame.
+    fn pose(&self) -> (Rotation, Vector);
+    /// Whether a transition must end the moment the peg comes near the workpiece.
+    fn needs_clearance(&self) -> bool;
+}
+
+struct RapierPeg {
+    world: PhysicsWorld,
+    handle: RigidBodyHandle,
+}
+
+impl PegBody for RapierPeg {
+    fn motion(&self) -> (Vector, f64, Vector) {
+        let body = &self.world.bodies[self.handle];
+        (body.linvel(), body.angvel(), body.center_of_mass())
+    }
+
+    fn apply(&mut self, force: Vector, point: Vector, torque: f64) {
+        let body = &mut self.world.bodies[self.handle];
+        body.reset_forces(true);
+        body.reset_torques(true);
+        body.add_force_at_point(force, point, true);
+        body.add_torque(torque, true);
+    }
+
+    fn step(&mut self) -> bool {
+        self.world.step();
+        true
+    }
+
+    fn pose(&self) -> (Rotation, Vector) {
+        let body = &self.world.bodies[self.handle];
+        (*body.rotation(), body.translation())
+    }
+
+    fn needs_clearance(&self) -> bool {
+        false
+    }
+}
+
+struct FreePeg<'a> {
+    body: FreeBody,
+    constants: &'a FreeBodyConstants,
+}
+
+impl PegBody for FreePeg<'_> {
+    fn motion(&self) -> (Vector, f64, Vector) {
+        (self.body.linvel(), self.body.angvel(), self.body.center_of_mass())
+    }
+
+    fn apply(&mut self, force: Vector, point: Vector, torque: f64) {
+        self.body.apply(force, point, torque);
+    }
+
+    fn step(&mut self) -> bool {
+        self.body.step(self.constants)
+    }
+
+    fn pose(&self) -> (Rotation, Vector) {
+        (self.body.pose().rotation, self.body.pose().translation)
+    }
+
+    fn needs_clearance(&self) -> bool {
+        true
+    }
 }
 
 /// The workpiece outline for θ: (left block, right block, floor) polygons.
@@ -141,9 +236,18 @@ impl PegInHole {
             hold_caps: AtomicU64::new(0),
             repeats: AtomicU64::new(0),
             free: FreeSpace::new(p.length_unit_m),
+            free_body: None,
+            alone_steps: AtomicU64::new(0),
+            alone_hang_steps: AtomicU64::new(0),
         };
+        model.free_body = model.free_body_constants();
         model.start = model.hang(0.0, p.start_hand_m_m_rad);
         model
+    }
+
+    /// Physics steps taken so far by [`FreeBody`] instead of rapier (transitions and hangs).
+    pub fn free_body_steps(&self) -> u64 {
+        self.alone_steps.load(Ordering::Relaxed) + self.alone_hang_steps.load(Ordering::Relaxed)
     }
 
     pub fn params(&self) -> &PegParams {
@@ -175,46 +279,62 @@ impl PegInHole {
 
     /// A fresh world: the workpiece for θ (one fixed body, three colliders), then the peg at
     /// `peg` with zero velocity. Insertion order is fixed.
-    fn build(&self, theta: f64, peg: &TipPose) -> (PhysicsWorld, RigidBodyHandle) {
+    fn build(&self, theta: f64, peg: &TipPose) -> RapierPeg {
         let p = &self.p;
         let mut world = PhysicsWorld::new();
-        world.gravity = Vector::new(0.0, -p.gravity_m_per_s2);
+        world.gravity = self.gravity();
         world.integration_parameters = self.params;
         let fixed = world.insert_body(RigidBodyBuilder::fixed());
         for collider in workpiece_colliders(p, theta).expect("checked: the workpiece pieces are polygons") {
             world.insert_collider(collider, Some(fixed));
         }
-        let centre = peg.along(p.peg_length_m / 2.0);
-        let body = RigidBodyBuilder::dynamic().pose(Pose::new(Vector::new(centre.x, centre.y), peg.angle)).can_sleep(false);
         let collider =
             ColliderBuilder::cuboid(p.peg_width_m / 2.0, p.peg_length_m / 2.0).mass(p.peg_mass_kg).friction(p.friction).restitution(0.0);
-        let (handle, _) = world.insert(body, collider);
-        (world, handle)
+        let (handle, _) = world.insert(RigidBodyBuilder::dynamic().pose(self.body_pose(peg)).can_sleep(false), collider);
+        RapierPeg { world, handle }
     }
 
-    fn tip_of(&self, world: &PhysicsWorld, handle: RigidBodyHandle) -> TipPose {
-        let body = &world.bodies[handle];
-        let angle = body.rotation().angle();
-        let c = body.translation();
+    fn gravity(&self) -> Vector {
+        Vector::new(0.0, -self.p.gravity_m_per_s2)
+    }
+
+    /// The peg body's frame (its centre, turned by the tip's angle) for tip pose `peg`.
+    fn body_pose(&self, peg: &TipPose) -> Pose {
+        let centre = peg.along(self.p.peg_length_m / 2.0);
+        Pose::new(Vector::new(centre.x, centre.y), peg.angle)
+    }
+
+    /// The body a transition from tip pose `peg` under θ starts on.
+    fn free_peg(&self, peg: &TipPose) -> Option<FreePeg<'_>> {
+        let constants = self.free_body.as_ref()?;
+        Some(FreePeg { body: FreeBody::at(self.body_pose(peg), constants), constants })
+    }
+
+    /// The peg body's constants, read off a peg built as [`Self::build`] builds it.
+    fn free_body_constants(&self) -> Option<FreeBodyConstants> {
+        let rapier = self.build(0.0, &tip(&self.p.start_hand_m_m_rad));
+        let (w, l) = (self.p.peg_width_m, self.p.peg_length_m);
+        FreeBodyConstants::of(&rapier.world.bodies[rapier.handle], self.gravity(), &self.params, (w * w + l * l).sqrt() / 2.0)
+    }
+
+    fn tip_of(&self, body: &impl PegBody) -> TipPose {
+        let (rotation, c) = body.pose();
+        let angle = rotation.angle();
         let half = self.p.peg_length_m / 2.0;
         TipPose { x: c.x + half * libm::sin(angle), y: c.y - half * libm::cos(angle), angle }
     }
 
     /// One physics step with the wrist wrench for hand pose `hand` moving at `rate`, from the
     /// peg's tip pose `peg` (what [`Self::tip_of`] reads now); returns the tip pose after it, so
-    /// each step's pose is read from the body once (an `atan2` and a `sin`/`cos` per read).
-    fn step_once(&self, world: &mut PhysicsWorld, handle: RigidBodyHandle, peg: &TipPose, hand: &TipPose, rate: [f64; 3]) -> TipPose {
+    /// each step's pose is read from the body once (an `atan2` and a `sin`/`cos` per read), or
+    /// `None` if the body could not take the step.
+    fn step_once(&self, body: &mut impl PegBody, peg: &TipPose, hand: &TipPose, rate: [f64; 3]) -> Option<TipPose> {
         let grip = peg.along(self.p.peg_length_m);
-        let body = &mut world.bodies[handle];
-        let (v, w, com) = (body.linvel(), body.angvel(), body.center_of_mass());
+        let (v, w, com) = body.motion();
         let grip_velocity = Vector2::new(v.x - w * (grip.y - com.y), v.y + w * (grip.x - com.x));
         let (force, torque) = self.wrist.wrench(hand, rate, peg, grip_velocity, w);
-        body.reset_forces(true);
-        body.reset_torques(true);
-        body.add_force_at_point(Vector::new(force.x, force.y), Vector::new(grip.x, grip.y), true);
-        body.add_torque(torque, true);
-        world.step();
-        self.tip_of(world, handle)
+        body.apply(Vector::new(force.x, force.y), Vector::new(grip.x, grip.y), torque);
+        body.step().then(|| self.tip_of(body))
     }
 
     /// Whether the peg, tip at `peg`, is clear of the workpiece for every θ (see [`FreeSpace`]).
@@ -222,33 +342,73 @@ impl PegInHole {
         self.free.is_clear(&self.outline_at(peg))
     }
 
+    /// One step as [`Self::step_once`], keeping `clear` (whether the peg has stayed clear at
+    /// every step); `None` if the body could not take it, or if it needs clearance and the peg
+    /// is no longer clear.
+    fn step_tracked(&self, body: &mut impl PegBody, peg: &TipPose, hand: &TipPose, rate: [f64; 3], clear: &mut bool) -> Option<TipPose> {
+        let now = self.step_once(body, peg, hand, rate)?;
+        *clear = *clear && self.clear_at(&now);
+        (*clear || !body.needs_clearance()).then_some(now)
+    }
+
     /// Holds `hand` from tip pose `peg` until the peg is at rest by our rule, or the hold cap;
     /// returns (tip pose at the end, steps, capped), and clears `clear` unless the peg stays clear
     /// of the workpiece at every step.
     fn hold(
         &self,
-        world: &mut PhysicsWorld,
-        handle: RigidBodyHandle,
+        body: &mut impl PegBody,
         peg: TipPose,
         hand: &TipPose,
         max_steps: u32,
         clear: &mut bool,
-    ) -> (TipPose, u32, bool) {
+    ) -> Option<(TipPose, u32, bool)> {
         let dt = self.p.dt_s;
         let mut previous = peg;
         let mut still = 0;
         for step in 1..=max_steps {
-            let now = self.step_once(world, handle, &previous, hand, [0.0; 3]);
-            *clear = *clear && self.clear_at(&now);
+            let now = self.step_tracked(body, &previous, hand, [0.0; 3], clear)?;
             let linear = ((now.x - previous.x).powi(2) + (now.y - previous.y).powi(2)).sqrt() / dt;
             let angular = (now.angle - previous.angle).abs() / dt;
             still = if linear < self.p.rest_linear_m_per_s && angular < self.p.rest_angular_rad_per_s { still + 1 } else { 0 };
             previous = now;
             if still >= self.p.rest_steps {
-                return (previous, step, false);
+                return Some((previous, step, false));
             }
         }
-        (previous, max_steps, true)
+        Some((previous, max_steps, true))
+    }
+
+    /// The hand's ramp from `from` to `to` and the hold at `to`, on `body` whose peg starts at
+    /// tip pose `peg`: (tip pose at rest, physics steps, capped, clear throughout).
+    fn ramp_and_hold(&self, body: &mut impl PegBody, peg: TipPose, from: [f64; 3], to: [f64; 3]) -> Option<(TipPose, u32, bool, bool)> {
+        let mut clear = self.clear_at(&peg);
+        if !clear && body.needs_clearance() {
+            return None;
+        }
+        let ramp_steps = (self.p.ramp_s / self.p.dt_s).round().max(1.0) as u32;
+        let rate = [0, 1, 2].map(|i| (to[i] - from[i]) / (f64::from(ramp_steps) * self.p.dt_s));
+        let mut peg = self.tip_of(body);
+        for k in 1..=ramp_steps {
+            let f = f64::from(k) / f64::from(ramp_steps);
+            let hand = [0, 1, 2].map(|i| from[i] + (to[i] - from[i]) * f);
+            peg = self.step_tracked(body, &peg, &tip(&hand), rate, &mut clear)?;
+        }
+        let cap = (self.p.hold_cap_s / self.p.dt_s).round() as u32;
+        let (peg, held, capped) = self.hold(body, peg, &tip(&to), cap, &mut clear)?;
+        Some((peg, ramp_steps + held, capped, clear))
+    }
+
+    /// `steps` physics steps of the peg hanging from the hand at `hand`, from tip pose `hand`.
+    fn hang_on(&self, body: &mut impl PegBody, hand: [f64; 3], steps: u32) -> Option<TipPose> {
+        let mut clear = self.clear_at(&tip(&hand));
+        if !clear && body.needs_clearance() {
+            return None;
+        }
+        let mut peg = self.tip_of(body);
+        for _ in 0..steps {
+            peg = self.step_tracked(body, &peg, &tip(&hand), [0.0; 3], &mut clear)?;
+        }
+        Some(peg)
     }
 
     /// The state with the peg's tip at `peg` (the last step's pose) under the hand at `hand`.
@@ -260,12 +420,20 @@ impl PegInHole {
 
     /// The peg placed with its tip at `hand`, hung at rest for `hang_s` under θ.
     pub fn hang(&self, theta: f64, hand: [f64; 3]) -> PegState {
-        let (mut world, handle) = self.build(theta, &tip(&hand));
+        self.hang_by(Engine::FreeWhenClear, theta, hand)
+    }
+
+    /// [`Self::hang`] on the given engine; the same bits on either.
+    pub fn hang_by(&self, engine: Engine, theta: f64, hand: [f64; 3]) -> PegState {
         let steps = (self.p.hang_s / self.p.dt_s).round() as u32;
-        let mut peg = self.tip_of(&world, handle);
-        for _ in 0..steps {
-            peg = self.step_once(&mut world, handle, &peg, &tip(&hand), [0.0; 3]);
+        let free = match engine {
+            Engine::FreeWhenClear => self.free_peg(&tip(&hand)).and_then(|mut body| self.hang_on(&mut body, hand, steps)),
+            Engine::Rapier => None,
+        };
+        if free.is_some() {
+            self.alone_hang_steps.fetch_add(u64::from(steps), Ordering::Relaxed);
         }
+        let peg = free.unwrap_or_else(|| self.hang_on(&mut self.build(theta, &tip(&hand)), hand, steps).expect("rapier takes every step"));
         self.state_at_rest(peg, hand, steps, false)
     }
 
@@ -322,24 +490,25 @@ impl PegInHole {
     /// One transition by the physics, never from the memo, and whether the peg stayed clear of
     /// the workpiece for every θ at every physics step.
     pub fn settle_fresh(&self, theta: f64, x: &PegState, action: u32) -> (PegState, bool) {
-        let from = x.hand;
+        self.settle_by(Engine::FreeWhenClear, theta, x, action)
+    }
+
+    /// [`Self::settle_fresh`] on the given engine; the same bits on either.
+    pub fn settle_by(&self, engine: Engine, theta: f64, x: &PegState, action: u32) -> (PegState, bool) {
+        let (from, peg) = (x.hand, tip(&x.peg));
         let to = self.target(from, action);
-        let (mut world, handle) = self.build(theta, &tip(&x.peg));
-        let mut clear = self.clear_at(&tip(&x.peg));
-        let ramp_steps = (self.p.ramp_s / self.p.dt_s).round().max(1.0) as u32;
-        let rate = [0, 1, 2].map(|i| (to[i] - from[i]) / (f64::from(ramp_steps) * self.p.dt_s));
-        let mut peg = self.tip_of(&world, handle);
-        for k in 1..=ramp_steps {
-            let f = f64::from(k) / f64::from(ramp_steps);
-            let hand = [0, 1, 2].map(|i| from[i] + (to[i] - from[i]) * f);
-            peg = self.step_once(&mut world, handle, &peg, &tip(&hand), rate);
-            clear = clear && self.clear_at(&peg);
+        let free = match engine {
+            Engine::FreeWhenClear => self.free_peg(&peg).and_then(|mut body| self.ramp_and_hold(&mut body, peg, from, to)),
+            Engine::Rapier => None,
+        };
+        if let Some((_, steps, _, _)) = free {
+            self.alone_steps.fetch_add(u64::from(steps), Ordering::Relaxed);
         }
-        let cap = (self.p.hold_cap_s / self.p.dt_s).round() as u32;
-        let (peg, held, capped) = self.hold(&mut world, handle, peg, &tip(&to), cap, &mut clear);
-        self.steps_taken.fetch_add(u64::from(ramp_steps + held), Ordering::Relaxed);
+        let (peg, steps, capped, clear) =
+            free.unwrap_or_else(|| self.ramp_and_hold(&mut self.build(theta, &peg), peg, from, to).expect("rapier takes every step"));
+        self.steps_taken.fetch_add(u64::from(steps), Ordering::Relaxed);
         self.hold_caps.fetch_add(u64::from(capped), Ordering::Relaxed);
-        (self.state_at_rest(peg, to, ramp_steps + held, capped), clear)
+        (self.state_at_rest(peg, to, steps, capped), clear)
     }
 }
 
@@ -458,6 +627,7 @@ impl Model for PegInHole {
             physics_steps: self.steps_taken.load(Ordering::Relaxed),
             hold_caps: self.hold_caps.load(Ordering::Relaxed),
             remembered: self.free.hits() + self.repeats.load(Ordering::Relaxed),
+            alone_steps: self.alone_steps.load(Ordering::Relaxed),
         }
     }
 }

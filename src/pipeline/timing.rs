@@ -20,6 +20,8 @@ pub struct StageTiming {
     pub hold_caps: u64,
     /// Transitions of the stage the model answered from memory (free-space peg transitions).
     pub remembered: u64,
+    /// Of `physics_steps`, those the model took without its engine's world (the peg's free body).
+    pub alone_steps: u64,
     /// CPU time of the whole process during the stage (all threads).
     pub cpu_s: f64,
     /// The process's peak resident memory during the stage in bytes (see [`Clock::start`]).
@@ -74,6 +76,7 @@ impl Clock {
             physics_steps: work.physics_steps - self.work.physics_steps,
             hold_caps: work.hold_caps - self.work.hold_caps,
             remembered: work.remembered - self.work.remembered,
+            alone_steps: work.alone_steps - self.work.alone_steps,
             cpu_s: process_cpu_seconds() - self.cpu_s,
             peak_memory_bytes: peak_memory_bytes(),
         }

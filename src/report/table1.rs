@@ -220,7 +220,7 @@ const MEASURABLE_S: f64 = 1.0;
 /// stage that kept fewer than 90 % of the threads busy, saying why it can.
 pub fn timings_md(timings: &[StageTiming], threads: usize, peak_memory_bytes: u64) -> String {
     let mut md = format!(
-        "Threads: {threads}. Peak memory: {:.0} MB.\n\n| stage | wall s | CPU s | CPU use % | transitions | transitions/s (wall) | remembered | physics steps / simulated transition | hold caps | peak memory MB |\n| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |\n",
+        "Threads: {threads}. Peak memory: {:.0} MB.\n\n| stage | wall s | CPU s | CPU use % | transitions | transitions/s (wall) | remembered | physics steps / simulated transition | of them without rapier % | hold caps | peak memory MB |\n| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |\n",
         peak_memory_bytes as f64 / 1e6
     );
     for t in timings {
@@ -228,9 +228,10 @@ pub fn timings_md(timings: &[StageTiming], threads: usize, peak_memory_bytes: u6
         let simulated = t.transitions.saturating_sub(t.remembered);
         let steps = if simulated > 0 { t.physics_steps as f64 / simulated as f64 } else { 0.0 };
         let busy = cpu_use_pct(t, threads);
+        let alone = if t.physics_steps > 0 { 100.0 * t.alone_steps as f64 / t.physics_steps as f64 } else { 0.0 };
         let _ = writeln!(
             md,
-            "| {} | {:.3} | {:.2} | {:.0} | {} | {:.0} | {} | {:.1} | {} | {:.0} |",
+            "| {} | {:.3} | {:.2} | {:.0} | {} | {:.0} | {} | {:.1} | {:.1} | {} | {:.0} |",
             t.stage,
             t.wall_s,
             t.cpu_s,
@@ -239,6 +240,7 @@ pub fn timings_md(timings: &[StageTiming], threads: usize, peak_memory_bytes: u6
             rate,
             t.remembered,
             steps,
+            alone,
             t.hold_caps,
             t.peak_memory_bytes as f64 / 1e6
         );
@@ -287,6 +289,7 @@ mod tests {
             physics_steps: 0,
             hold_caps: 0,
             remembered: 0,
+            alone_steps: 0,
             cpu_s,
             peak_memory_bytes: 0,
         }

@@ -167,6 +167,60 @@ fn transitions_clear_of_the_workpiece_are_the_same_bits_for_every_theta_and_reme
     assert_eq!(bits(&first), bits(&second));
 }
 
+/// The free body's premise, against rapier: a transition or a hang that `FreeBody` takes while
+/// the peg is clear of the workpiece gives the bits rapier gives, step count, cap and clearance
+/// included, and one that leaves the clearance falls back to rapier from its start. States: s0,
+/// everything one and two steps from it, and a random walk under varied θ; hangs: every hand
+/// pose of a grid over the training box, under three θ.
+#[test]
+fn a_peg_clear_of_the_workpiece_steps_the_same_bits_alone_as_in_rapier() {
+    use tenon::model::peg_in_hole::Engine;
+    let m = model();
+    let start = s0(&m);
+    let actions = 0..m.actions().len() as u32;
+    let one: Vec<PegState> = actions.clone().map(|a| m.settle_by(Engine::Rapier, 0.0, &start, a).0).collect();
+    let two: Vec<PegState> = one.iter().flat_map(|x| actions.clone().map(|a| m.settle_by(Engine::Rapier, 0.0, x, a).0)).collect();
+    let mut cases: Vec<(f64, PegState, u32)> =
+        std::iter::once(&start).chain(&one).chain(&two).flat_map(|x| actions.clone().map(|a| (0.0011, x.clone(), a))).collect();
+    cases.extend(m.random_walk(600, 13).into_iter().map(|(theta, x, a, _)| (theta, x, a)));
+    let before = m.free_body_steps();
+    let mut clear = 0;
+    for (theta, x, a) in &cases {
+        let (rapier, rapier_clear) = m.settle_by(Engine::Rapier, *theta, x, *a);
+        let (alone, alone_clear) = m.settle_by(Engine::FreeWhenClear, *theta, x, *a);
+        assert_eq!(
+            (bits(&alone), alone.physics_steps, alone.hold_capped, alone_clear),
+            (bits(&rapier), rapier.physics_steps, rapier.hold_capped, rapier_clear),
+            "θ = {theta}, action {a}, from {x:?}"
+        );
+        clear += usize::from(rapier_clear);
+    }
+    let transition_steps = m.free_body_steps() - before;
+    let b = m.params().train_box_m_m_rad;
+    let mut hangs = 0;
+    for i in 0..=4 {
+        for j in 0..=4 {
+            for k in 0..=2 {
+                let at = |lo: f64, hi: f64, t: f64| lo + (hi - lo) * t;
+                let hand = [at(b[0], b[1], f64::from(i) / 4.0), at(b[2], b[3], f64::from(j) / 4.0), at(b[4], b[5], f64::from(k) / 2.0)];
+                for theta in [-0.0017, 0.0, 0.0013] {
+                    let (rapier, alone) = (m.hang_by(Engine::Rapier, theta, hand), m.hang_by(Engine::FreeWhenClear, theta, hand));
+                    assert_eq!(bits(&alone), bits(&rapier), "hang at {hand:?}, θ = {theta}");
+                    hangs += 1;
+                }
+            }
+        }
+    }
+    let hang_steps = m.free_body_steps() - before - transition_steps;
+    eprintln!(
+        "{clear} of {} transitions clear ({transition_steps} physics steps taken alone); {hangs} hangs ({hang_steps} steps alone)",
+        cases.len()
+    );
+    // Not vacuous: the clear transitions and most hangs were taken alone.
+    assert!(clear > 100 && transition_steps > 50 * clear as u64, "{clear} clear, {transition_steps} steps alone");
+    assert!(hang_steps > 300 * 100, "{hang_steps} hang steps alone");
+}
+
 /// Plays a fixed cycle of actions and keeps every state it reaches.
 struct Cycle {
     actions: Vec<u32>,
