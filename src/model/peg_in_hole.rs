@@ -80,8 +80,8 @@ pub struct PegInHole {
 pub enum Engine {
     /// rapier for every step.
     Rapier,
-    /// [`FreeBody`] while the peg is clear of the workpiece for every θ, rapier from the start
-    /// of the transition once it is not; the same bits either way.
+    /// [`FreeBody`] while the peg is clear of the workpiece for every θ, then rapier, in a world
+    /// built around the moving peg at the step it comes near; the same bits either way.
     FreeWhenClear,
 }
 
@@ -91,12 +91,12 @@ trait PegBody {
     fn motion(&self) -> (Vector, f64, Vector);
     /// Replaces the applied wrench: `force` at the world point `point`, and `torque`.
     fn apply(&mut self, force: Vector, point: Vector, torque: f64);
-    /// One physics step; `false` if this body cannot take it exactly (the caller falls back).
-    fn step(&mut self) -> bool;
+    /// One physics step.
+    fn step(&mut self);
     /// (rotation, translation) of the body's frame.
     fn pose(&self) -> (Rotation, Vector);
-    /// Whether a transition must end the moment the peg comes near the workpiece.
-    fn needs_clearance(&self) -> bool;
+    /// Told once the peg is no longer clear of the workpiece.
+    fn left_clearance(&mut self) {}
 }
 
 struct RapierPeg {
@@ -118,45 +118,80 @@ impl PegBody for RapierPeg {
         body.add_torque(torque, true);
     }
 
-    fn step(&mut self) -> bool {
+    fn step(&mut self) {
         self.world.step();
-        true
     }
 
     fn pose(&self) -> (Rotation, Vector) {
         let body = &self.world.bodies[self.handle];
         (*body.rotation(), body.translation())
     }
-
-    fn needs_clearance(&self) -> bool {
-        false
-    }
 }
 
+/// The peg alone while it is clear of the workpiece, then in rapier's world under θ: the world
+/// is built around the moving peg (its pose and velocities) when the peg comes near, or when
+/// [`FreeBody`] refuses a step.
 struct FreePeg<'a> {
+    model: &'a PegInHole,
+    theta: f64,
     body: FreeBody,
     constants: &'a FreeBodyConstants,
+    world: Option<RapierPeg>,
+    /// The wrench applied for the coming step, for a world built just before it.
+    wrench: (Vector, Vector, f64),
+    /// Physics steps taken alone.
+    alone: u32,
+}
+
+impl FreePeg<'_> {
+    fn enter_world(&mut self) {
+        if self.world.is_none() {
+            let b = &self.body;
+            self.world = Some(self.model.build_at(self.theta, *b.pose(), b.linvel(), b.angvel()));
+        }
+    }
 }
 
 impl PegBody for FreePeg<'_> {
     fn motion(&self) -> (Vector, f64, Vector) {
-        (self.body.linvel(), self.body.angvel(), self.body.center_of_mass())
+        match &self.world {
+            Some(world) => world.motion(),
+            None => (self.body.linvel(), self.body.angvel(), self.body.center_of_mass()),
+        }
     }
 
     fn apply(&mut self, force: Vector, point: Vector, torque: f64) {
-        self.body.apply(force, point, torque);
+        match &mut self.world {
+            Some(world) => world.apply(force, point, torque),
+            None => {
+                self.body.apply(force, point, torque);
+                self.wrench = (force, point, torque);
+            }
+        }
     }
 
-    fn step(&mut self) -> bool {
-        self.body.step(self.constants)
+    fn step(&mut self) {
+        if self.world.is_none() {
+            if self.body.step(self.constants) {
+                self.alone += 1;
+                return;
+            }
+            self.enter_world();
+            let (force, point, torque) = self.wrench;
+            self.apply(force, point, torque);
+        }
+        self.world.as_mut().expect("entered above").step();
     }
 
     fn pose(&self) -> (Rotation, Vector) {
-        (self.body.pose().rotation, self.body.pose().translation)
+        match &self.world {
+            Some(world) => world.pose(),
+            None => (self.body.pose().rotation, self.body.pose().translation),
+        }
     }
 
-    fn needs_clearance(&self) -> bool {
-        true
+    fn left_clearance(&mut self) {
+        self.enter_world();
     }
 }
 
@@ -280,6 +315,11 @@ impl PegInHole {
     /// A fresh world: the workpiece for θ (one fixed body, three colliders), then the peg at
     /// `peg` with zero velocity. Insertion order is fixed.
     fn build(&self, theta: f64, peg: &TipPose) -> RapierPeg {
+        self.build_at(theta, self.body_pose(peg), Vector::ZERO, 0.0)
+    }
+
+    /// [`Self::build`] with the peg's body at `pose`, moving at (`linvel`, `angvel`).
+    fn build_at(&self, theta: f64, pose: Pose, linvel: Vector, angvel: f64) -> RapierPeg {
         let p = &self.p;
         let mut world = PhysicsWorld::new();
         world.gravity = self.gravity();
@@ -290,7 +330,8 @@ impl PegInHole {
         }
         let collider =
             ColliderBuilder::cuboid(p.peg_width_m / 2.0, p.peg_length_m / 2.0).mass(p.peg_mass_kg).friction(p.friction).restitution(0.0);
-        let (handle, _) = world.insert(RigidBodyBuilder::dynamic().pose(self.body_pose(peg)).can_sleep(false), collider);
+        let body = RigidBodyBuilder::dynamic().pose(pose).linvel(linvel).angvel(angvel).can_sleep(false);
+        let (handle, _) = world.insert(body, collider);
         RapierPeg { world, handle }
     }
 
@@ -304,10 +345,13 @@ impl PegInHole {
         Pose::new(Vector::new(centre.x, centre.y), peg.angle)
     }
 
-    /// The body a transition from tip pose `peg` under θ starts on.
-    fn free_peg(&self, peg: &TipPose) -> Option<FreePeg<'_>> {
+    /// The peg at tip pose `peg` under θ alone, if it is clear of the workpiece (and the body
+    /// is one [`FreeBody`] repeats).
+    fn free_peg(&self, theta: f64, peg: &TipPose) -> Option<FreePeg<'_>> {
         let constants = self.free_body.as_ref()?;
-        Some(FreePeg { body: FreeBody::at(self.body_pose(peg), constants), constants })
+        let body = FreeBody::at(self.body_pose(peg), constants);
+        let no_wrench = (Vector::ZERO, Vector::ZERO, 0.0);
+        self.clear_at(peg).then_some(FreePeg { model: self, theta, body, constants, world: None, wrench: no_wrench, alone: 0 })
     }
 
     /// The peg body's constants, read off a peg built as [`Self::build`] builds it.
@@ -326,15 +370,15 @@ impl PegInHole {
 
     /// One physics step with the wrist wrench for hand pose `hand` moving at `rate`, from the
     /// peg's tip pose `peg` (what [`Self::tip_of`] reads now); returns the tip pose after it, so
-    /// each step's pose is read from the body once (an `atan2` and a `sin`/`cos` per read), or
-    /// `None` if the body could not take the step.
-    fn step_once(&self, body: &mut impl PegBody, peg: &TipPose, hand: &TipPose, rate: [f64; 3]) -> Option<TipPose> {
+    /// each step's pose is read from the body once (an `atan2` and a `sin`/`cos` per read).
+    fn step_once(&self, body: &mut impl PegBody, peg: &TipPose, hand: &TipPose, rate: [f64; 3]) -> TipPose {
         let grip = peg.along(self.p.peg_length_m);
         let (v, w, com) = body.motion();
         let grip_velocity = Vector2::new(v.x - w * (grip.y - com.y), v.y + w * (grip.x - com.x));
         let (force, torque) = self.wrist.wrench(hand, rate, peg, grip_velocity, w);
         body.apply(Vector::new(force.x, force.y), Vector::new(grip.x, grip.y), torque);
-        body.step().then(|| self.tip_of(body))
+        body.step();
+        self.tip_of(body)
     }
 
     /// Whether the peg, tip at `peg`, is clear of the workpiece for every θ (see [`FreeSpace`]).
@@ -343,72 +387,61 @@ impl PegInHole {
     }
 
     /// One step as [`Self::step_once`], keeping `clear` (whether the peg has stayed clear at
-    /// every step); `None` if the body could not take it, or if it needs clearance and the peg
-    /// is no longer clear.
-    fn step_tracked(&self, body: &mut impl PegBody, peg: &TipPose, hand: &TipPose, rate: [f64; 3], clear: &mut bool) -> Option<TipPose> {
-        let now = self.step_once(body, peg, hand, rate)?;
+    /// every step) and telling the body when it no longer is.
+    fn step_tracked(&self, body: &mut impl PegBody, peg: &TipPose, hand: &TipPose, rate: [f64; 3], clear: &mut bool) -> TipPose {
+        let now = self.step_once(body, peg, hand, rate);
         *clear = *clear && self.clear_at(&now);
-        (*clear || !body.needs_clearance()).then_some(now)
+        if !*clear {
+            body.left_clearance();
+        }
+        now
     }
 
     /// Holds `hand` from tip pose `peg` until the peg is at rest by our rule, or the hold cap;
     /// returns (tip pose at the end, steps, capped), and clears `clear` unless the peg stays clear
     /// of the workpiece at every step.
-    fn hold(
-        &self,
-        body: &mut impl PegBody,
-        peg: TipPose,
-        hand: &TipPose,
-        max_steps: u32,
-        clear: &mut bool,
-    ) -> Option<(TipPose, u32, bool)> {
+    fn hold(&self, body: &mut impl PegBody, peg: TipPose, hand: &TipPose, max_steps: u32, clear: &mut bool) -> (TipPose, u32, bool) {
         let dt = self.p.dt_s;
         let mut previous = peg;
         let mut still = 0;
         for step in 1..=max_steps {
-            let now = self.step_tracked(body, &previous, hand, [0.0; 3], clear)?;
+            let now = self.step_tracked(body, &previous, hand, [0.0; 3], clear);
             let linear = ((now.x - previous.x).powi(2) + (now.y - previous.y).powi(2)).sqrt() / dt;
             let angular = (now.angle - previous.angle).abs() / dt;
             still = if linear < self.p.rest_linear_m_per_s && angular < self.p.rest_angular_rad_per_s { still + 1 } else { 0 };
             previous = now;
             if still >= self.p.rest_steps {
-                return Some((previous, step, false));
+                return (previous, step, false);
             }
         }
-        Some((previous, max_steps, true))
+        (previous, max_steps, true)
     }
 
     /// The hand's ramp from `from` to `to` and the hold at `to`, on `body` whose peg starts at
     /// tip pose `peg`: (tip pose at rest, physics steps, capped, clear throughout).
-    fn ramp_and_hold(&self, body: &mut impl PegBody, peg: TipPose, from: [f64; 3], to: [f64; 3]) -> Option<(TipPose, u32, bool, bool)> {
+    fn ramp_and_hold(&self, body: &mut impl PegBody, peg: TipPose, from: [f64; 3], to: [f64; 3]) -> (TipPose, u32, bool, bool) {
         let mut clear = self.clear_at(&peg);
-        if !clear && body.needs_clearance() {
-            return None;
-        }
         let ramp_steps = (self.p.ramp_s / self.p.dt_s).round().max(1.0) as u32;
         let rate = [0, 1, 2].map(|i| (to[i] - from[i]) / (f64::from(ramp_steps) * self.p.dt_s));
         let mut peg = self.tip_of(body);
         for k in 1..=ramp_steps {
             let f = f64::from(k) / f64::from(ramp_steps);
             let hand = [0, 1, 2].map(|i| from[i] + (to[i] - from[i]) * f);
-            peg = self.step_tracked(body, &peg, &tip(&hand), rate, &mut clear)?;
+            peg = self.step_tracked(body, &peg, &tip(&hand), rate, &mut clear);
         }
         let cap = (self.p.hold_cap_s / self.p.dt_s).round() as u32;
-        let (peg, held, capped) = self.hold(body, peg, &tip(&to), cap, &mut clear)?;
-        Some((peg, ramp_steps + held, capped, clear))
+        let (peg, held, capped) = self.hold(body, peg, &tip(&to), cap, &mut clear);
+        (peg, ramp_steps + held, capped, clear)
     }
 
     /// `steps` physics steps of the peg hanging from the hand at `hand`, from tip pose `hand`.
-    fn hang_on(&self, body: &mut impl PegBody, hand: [f64; 3], steps: u32) -> Option<TipPose> {
+    fn hang_on(&self, body: &mut impl PegBody, hand: [f64; 3], steps: u32) -> TipPose {
         let mut clear = self.clear_at(&tip(&hand));
-        if !clear && body.needs_clearance() {
-            return None;
-        }
         let mut peg = self.tip_of(body);
         for _ in 0..steps {
-            peg = self.step_tracked(body, &peg, &tip(&hand), [0.0; 3], &mut clear)?;
+            peg = self.step_tracked(body, &peg, &tip(&hand), [0.0; 3], &mut clear);
         }
-        Some(peg)
+        peg
     }
 
     /// The state with the peg's tip at `peg` (the last step's pose) under the hand at `hand`.
@@ -426,14 +459,14 @@ impl PegInHole {
     /// [`Self::hang`] on the given engine; the same bits on either.
     pub fn hang_by(&self, engine: Engine, theta: f64, hand: [f64; 3]) -> PegState {
         let steps = (self.p.hang_s / self.p.dt_s).round() as u32;
-        let free = match engine {
-            Engine::FreeWhenClear => self.free_peg(&tip(&hand)).and_then(|mut body| self.hang_on(&mut body, hand, steps)),
-            Engine::Rapier => None,
+        let peg = match (engine, self.free_peg(theta, &tip(&hand))) {
+            (Engine::FreeWhenClear, Some(mut body)) => {
+                let peg = self.hang_on(&mut body, hand, steps);
+                self.alone_hang_steps.fetch_add(u64::from(body.alone), Ordering::Relaxed);
+                peg
+            }
+            _ => self.hang_on(&mut self.build(theta, &tip(&hand)), hand, steps),
         };
-        if free.is_some() {
-            self.alone_hang_steps.fetch_add(u64::from(steps), Ordering::Relaxed);
-        }
-        let peg = free.unwrap_or_else(|| self.hang_on(&mut self.build(theta, &tip(&hand)), hand, steps).expect("rapier takes every step"));
         self.state_at_rest(peg, hand, steps, false)
     }
 
@@ -497,15 +530,14 @@ impl PegInHole {
     pub fn settle_by(&self, engine: Engine, theta: f64, x: &PegState, action: u32) -> (PegState, bool) {
         let (from, peg) = (x.hand, tip(&x.peg));
         let to = self.target(from, action);
-        let free = match engine {
-            Engine::FreeWhenClear => self.free_peg(&peg).and_then(|mut body| self.ramp_and_hold(&mut body, peg, from, to)),
-            Engine::Rapier => None,
+        let (peg, steps, capped, clear) = match (engine, self.free_peg(theta, &peg)) {
+            (Engine::FreeWhenClear, Some(mut body)) => {
+                let settled = self.ramp_and_hold(&mut body, peg, from, to);
+                self.alone_steps.fetch_add(u64::from(body.alone), Ordering::Relaxed);
+                settled
+            }
+            _ => self.ramp_and_hold(&mut self.build(theta, &peg), peg, from, to),
         };
-        if let Some((_, steps, _, _)) = free {
-            self.alone_steps.fetch_add(u64::from(steps), Ordering::Relaxed);
-        }
-        let (peg, steps, capped, clear) =
-            free.unwrap_or_else(|| self.ramp_and_hold(&mut self.build(theta, &peg), peg, from, to).expect("rapier takes every step"));
         self.steps_taken.fetch_add(u64::from(steps), Ordering::Relaxed);
         self.hold_caps.fetch_add(u64::from(capped), Ordering::Relaxed);
         (self.state_at_rest(peg, to, steps, capped), clear)

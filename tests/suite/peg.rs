@@ -169,7 +169,8 @@ fn transitions_clear_of_the_workpiece_are_the_same_bits_for_every_theta_and_reme
 
 /// The free body's premise, against rapier: a transition or a hang that `FreeBody` takes while
 /// the peg is clear of the workpiece gives the bits rapier gives, step count, cap and clearance
-/// included, and one that leaves the clearance falls back to rapier from its start. States: s0,
+/// included, and one that leaves the clearance goes on in a rapier world built around the
+/// moving peg at that step, with the bits of a world built at the transition's start. States: s0,
 /// everything one and two steps from it, and a random walk under varied θ; hangs: every hand
 /// pose of a grid over the training box, under three θ.
 #[test]
