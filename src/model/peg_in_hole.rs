@@ -4,9 +4,10 @@
 //! stationary by our rule (pose change per step below thresholds for `rest_steps` steps) or
 //! the hold cap is hit.
 //!
-//! Purity: every transition builds a fresh world from the logged continuous state (peg pose at
-//! rest, zero velocity, hand pose), so it is a pure function of (θ, state, action) and any
-//! logged transition can be re-run on its own.
+//! Purity: every transition starts afresh from the logged continuous state (peg pose at rest,
+//! zero velocity, hand pose): in a fresh world, or, while the peg is clear of the workpiece,
+//! as the body alone ([`FreeBody`], the same bits). So it is a pure function of (θ, state,
+//! action) and any logged transition can be re-run on its own.
 
 use super::free_body::{FreeBody, FreeBodyConstants};
 use super::free_space::FreeSpace;
