@@ -120,8 +120,8 @@ impl FreeBody {
         }
         if force != Vector::ZERO {
             self.user_force += force;
-            let lever = point - self.world_com;
-            self.user_torque += lever.x * force.y - lever.y * force.x;
+            // rapier's `gcross` for 2-D vectors: x·y' − y·x', which is glam's `perp_dot`.
+            self.user_torque += (point - self.world_com).perp_dot(force);
         }
         if torque != 0.0 {
             self.user_torque += torque;

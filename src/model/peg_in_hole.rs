@@ -460,13 +460,14 @@ impl PegInHole {
     /// [`Self::hang`] on the given engine; the same bits on either.
     pub fn hang_by(&self, engine: Engine, theta: f64, hand: [f64; 3]) -> PegState {
         let steps = (self.p.hang_s / self.p.dt_s).round() as u32;
-        let peg = match (engine, self.free_peg(theta, &tip(&hand))) {
-            (Engine::FreeWhenClear, Some(mut body)) => {
+        let alone = if engine == Engine::FreeWhenClear { self.free_peg(theta, &tip(&hand)) } else { None };
+        let peg = match alone {
+            Some(mut body) => {
                 let peg = self.hang_on(&mut body, hand, steps);
                 self.alone_hang_steps.fetch_add(u64::from(body.alone), Ordering::Relaxed);
                 peg
             }
-            _ => self.hang_on(&mut self.build(theta, &tip(&hand)), hand, steps),
+            None => self.hang_on(&mut self.build(theta, &tip(&hand)), hand, steps),
         };
         self.state_at_rest(peg, hand, steps, false)
     }
@@ -531,13 +532,14 @@ impl PegInHole {
     pub fn settle_by(&self, engine: Engine, theta: f64, x: &PegState, action: u32) -> (PegState, bool) {
         let (from, peg) = (x.hand, tip(&x.peg));
         let to = self.target(from, action);
-        let (peg, steps, capped, clear) = match (engine, self.free_peg(theta, &peg)) {
-            (Engine::FreeWhenClear, Some(mut body)) => {
+        let alone = if engine == Engine::FreeWhenClear { self.free_peg(theta, &peg) } else { None };
+        let (peg, steps, capped, clear) = match alone {
+            Some(mut body) => {
                 let settled = self.ramp_and_hold(&mut body, peg, from, to);
                 self.alone_steps.fetch_add(u64::from(body.alone), Ordering::Relaxed);
                 settled
             }
-            _ => self.ramp_and_hold(&mut self.build(theta, &peg), peg, from, to),
+            None => self.ramp_and_hold(&mut self.build(theta, &peg), peg, from, to),
         };
         self.steps_taken.fetch_add(u64::from(steps), Ordering::Relaxed);
         self.hold_caps.fetch_add(u64::from(capped), Ordering::Relaxed);
