@@ -224,7 +224,7 @@ pub fn workpiece_buildable(p: &PegParams, theta: f64) -> bool {
 }
 
 fn tip(a: &[f64; 3]) -> TipPose {
-    TipPose { x: a[0], y: a[1], angle: a[2] }
+    TipPose::new(a[0], a[1], a[2])
 }
 
 impl PegInHole {
@@ -307,7 +307,7 @@ impl PegInHole {
     /// The peg's outline with its tip at `tip`.
     fn outline_at(&self, tip: &TipPose) -> [[f64; 2]; 4] {
         let (half, l) = (self.p.peg_width_m / 2.0, self.p.peg_length_m);
-        let (s, c) = (libm::sin(tip.angle), libm::cos(tip.angle));
+        let (s, c) = tip.sine_cosine();
         // Body frame: u across the peg, v up its axis.
         let at = |u: f64, v: f64| [tip.x + u * c - v * s, tip.y + u * s + v * c];
         [at(-half, 0.0), at(half, 0.0), at(half, l), at(-half, l)]
@@ -366,7 +366,8 @@ impl PegInHole {
         let (rotation, c) = body.pose();
         let angle = rotation.angle();
         let half = self.p.peg_length_m / 2.0;
-        TipPose { x: c.x + half * libm::sin(angle), y: c.y - half * libm::cos(angle), angle }
+        let (sin, cos) = (libm::sin(angle), libm::cos(angle));
+        TipPose::with_sin_cos(c.x + half * sin, c.y - half * cos, angle, sin, cos)
     }
 
     /// One physics step with the wrist wrench for hand pose `hand` moving at `rate`, from the

@@ -13,11 +13,16 @@ use rapier2d_f64::na;
 pub type Vector2 = na::Vector2<f64>;
 
 /// A planar pose of the peg's tip (bottom centre): x, y, angle (0 = upright, ccw positive).
+/// It keeps `libm::sin` and `libm::cos` of its angle: a physics step reads each pose's axis
+/// three to five times (grip point, spring, damper lever, outline), and the same function of
+/// the same angle is the same bits, so computing them once changes no digest (issue 11).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TipPose {
     pub x: f64,
     pub y: f64,
     pub angle: f64,
+    sin: f64,
+    cos: f64,
 }
 
 /// Spring and damper constants.
@@ -32,6 +37,22 @@ pub struct Wrist {
 }
 
 impl TipPose {
+    /// The pose at (`x`, `y`) turned by `angle`.
+    pub fn new(x: f64, y: f64, angle: f64) -> TipPose {
+        TipPose::with_sin_cos(x, y, angle, libm::sin(angle), libm::cos(angle))
+    }
+
+    /// [`Self::new`] for a caller that has already computed `libm::sin(angle)` and
+    /// `libm::cos(angle)`.
+    pub(crate) fn with_sin_cos(x: f64, y: f64, angle: f64, sin: f64, cos: f64) -> TipPose {
+        TipPose { x, y, angle, sin, cos }
+    }
+
+    /// `libm::sin` and `libm::cos` of the angle.
+    pub fn sine_cosine(&self) -> (f64, f64) {
+        (self.sin, self.cos)
+    }
+
     /// The tip's position.
     fn position(&self) -> Vector2 {
         Vector2::new(self.x, self.y)
@@ -40,7 +61,7 @@ impl TipPose {
     /// The unit vector up the peg's axis, (−sin, cos): `along` adds `length` times it, which
     /// rounds as `x − length·sin`, `y + length·cos` (negation is exact).
     fn axis(&self) -> Vector2 {
-        Vector2::new(-libm::sin(self.angle), libm::cos(self.angle))
+        Vector2::new(-self.sin, self.cos)
     }
 
     /// The point `length` up the peg's axis from the tip.
@@ -76,7 +97,7 @@ impl Wrist {
     /// quarter clockwise; it is scaled by length before the rate because the physics rounds
     /// (length·cos)·rate — length·rate first moves the pinned walk digest.
     fn turning(&self, hand: &TipPose) -> Vector2 {
-        self.length * Vector2::new(libm::cos(hand.angle), libm::sin(hand.angle))
+        self.length * Vector2::new(hand.cos, hand.sin)
     }
 
     /// The contact wrench the workpiece exerts on the peg at rest, about the tip:
@@ -101,17 +122,17 @@ mod tests {
     #[test]
     fn a_freely_hanging_peg_reads_zero() {
         let m = 0.03 * 9.81;
-        let hand = TipPose { x: 0.0, y: 0.0, angle: 0.0 };
+        let hand = TipPose::new(0.0, 0.0, 0.0);
         let sag = m / WRIST.k;
-        let peg = TipPose { x: 0.0, y: -sag, angle: 0.0 };
+        let peg = TipPose::new(0.0, -sag, 0.0);
         let f = WRIST.contact_wrench(&hand, &peg, Vector2::new(0.0, -m));
         assert!(f.iter().all(|v| v.abs() < 1e-12), "{f:?}");
     }
 
     #[test]
     fn pushing_down_on_a_support_reads_positive_fy() {
-        let hand = TipPose { x: 0.0, y: -0.002, angle: 0.0 };
-        let peg = TipPose { x: 0.0, y: 0.0, angle: 0.0 };
+        let hand = TipPose::new(0.0, -0.002, 0.0);
+        let peg = TipPose::new(0.0, 0.0, 0.0);
         let f = WRIST.contact_wrench(&hand, &peg, Vector2::new(0.0, -0.2943));
         assert!((f[1] - (2.0 + 0.2943)).abs() < 1e-9 && f[0].abs() < 1e-12 && f[2].abs() < 1e-12, "{f:?}");
     }
