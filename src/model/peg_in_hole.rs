@@ -343,7 +343,7 @@ impl PegInHole {
     /// The peg body's frame (its centre, turned by the tip's angle) for tip pose `peg`.
     fn body_pose(&self, peg: &TipPose) -> Pose {
         let centre = peg.along(self.p.peg_length_m / 2.0);
-        Pose::new(Vector::new(centre.x, centre.y), peg.angle)
+        Pose::new(Vector::new(centre.x, centre.y), peg.angle())
     }
 
     /// The peg at tip pose `peg` under θ alone, if it is clear of the workpiece (and the body
@@ -409,7 +409,7 @@ impl PegInHole {
         for step in 1..=max_steps {
             let now = self.step_tracked(body, &previous, hand, [0.0; 3], clear);
             let linear = ((now.x - previous.x).powi(2) + (now.y - previous.y).powi(2)).sqrt() / dt;
-            let angular = (now.angle - previous.angle).abs() / dt;
+            let angular = (now.angle() - previous.angle()).abs() / dt;
             still = if linear < self.p.rest_linear_m_per_s && angular < self.p.rest_angular_rad_per_s { still + 1 } else { 0 };
             previous = now;
             if still >= self.p.rest_steps {
@@ -450,7 +450,7 @@ impl PegInHole {
     fn state_at_rest(&self, peg: TipPose, hand: [f64; 3], physics_steps: u32, hold_capped: bool) -> PegState {
         let weight = Vector2::new(0.0, -self.p.peg_mass_kg * self.p.gravity_m_per_s2);
         let wrench = self.wrist.contact_wrench(&tip(&hand), &peg, weight);
-        PegState { peg: [peg.x, peg.y, peg.angle], hand, wrench, physics_steps, hold_capped }
+        PegState { peg: [peg.x, peg.y, peg.angle()], hand, wrench, physics_steps, hold_capped }
     }
 
     /// The peg placed with its tip at `hand`, hung at rest for `hang_s` under θ.

@@ -15,12 +15,13 @@ pub type Vector2 = na::Vector2<f64>;
 /// A planar pose of the peg's tip (bottom centre): x, y, angle (0 = upright, ccw positive).
 /// It keeps `libm::sin` and `libm::cos` of its angle: a physics step reads each pose's axis
 /// three to five times (grip point, spring, damper lever, outline), and the same function of
-/// the same angle is the same bits, so computing them once changes no digest (issue 11).
+/// the same angle is the same bits, so computing them once changes no digest (issue 11). The
+/// angle is private so that nothing can change it without its sine and cosine.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TipPose {
     pub x: f64,
     pub y: f64,
-    pub angle: f64,
+    angle: f64,
     sin: f64,
     cos: f64,
 }
@@ -46,6 +47,11 @@ impl TipPose {
     /// `libm::cos(angle)`.
     pub(crate) fn with_sin_cos(x: f64, y: f64, angle: f64, sin: f64, cos: f64) -> TipPose {
         TipPose { x, y, angle, sin, cos }
+    }
+
+    /// The angle (0 = upright, ccw positive).
+    pub fn angle(&self) -> f64 {
+        self.angle
     }
 
     /// `libm::sin` and `libm::cos` of the angle.
