@@ -346,9 +346,12 @@ impl PegInHole {
         Pose::new(Vector::new(centre.x, centre.y), peg.angle())
     }
 
-    /// The peg at tip pose `peg` under θ alone, if it is clear of the workpiece (and the body
-    /// is one [`FreeBody`] repeats).
-    fn free_peg(&self, theta: f64, peg: &TipPose) -> Option<FreePeg<'_>> {
+    /// The peg at tip pose `peg` under θ alone, if `engine` steps a clear peg alone, the peg is
+    /// clear of the workpiece and the body is one [`FreeBody`] repeats.
+    fn free_peg(&self, engine: Engine, theta: f64, peg: &TipPose) -> Option<FreePeg<'_>> {
+        if engine != Engine::FreeWhenClear {
+            return None;
+        }
         let constants = self.free_body.as_ref()?;
         let body = FreeBody::at(self.body_pose(peg), constants);
         let no_wrench = (Vector::ZERO, Vector::ZERO, 0.0);
@@ -366,8 +369,8 @@ impl PegInHole {
         let (rotation, c) = body.pose();
         let angle = rotation.angle();
         let half = self.p.peg_length_m / 2.0;
-        let (sin, cos) = (libm::sin(angle), libm::cos(angle));
-        TipPose::with_sin_cos(c.x + half * sin, c.y - half * cos, angle, sin, cos)
+        // The tip is half a length down the axis from the centre: c.x + half·sin, c.y − half·cos.
+        TipPose::new(c.x, c.y, angle).moved_along(-half)
     }
 
     /// One physics step with the wrist wrench for hand pose `hand` moving at `rate`, from the
@@ -461,8 +464,7 @@ impl PegInHole {
     /// [`Self::hang`] on the given engine; the same bits on either.
     pub fn hang_by(&self, engine: Engine, theta: f64, hand: [f64; 3]) -> PegState {
         let steps = (self.p.hang_s / self.p.dt_s).round() as u32;
-        let alone = if engine == Engine::FreeWhenClear { self.free_peg(theta, &tip(&hand)) } else { None };
-        let peg = match alone {
+        let peg = match self.free_peg(engine, theta, &tip(&hand)) {
             Some(mut body) => {
                 let peg = self.hang_on(&mut body, hand, steps);
                 self.alone_hang_steps.fetch_add(u64::from(body.alone), Ordering::Relaxed);
@@ -533,8 +535,7 @@ impl PegInHole {
     pub fn settle_by(&self, engine: Engine, theta: f64, x: &PegState, action: u32) -> (PegState, bool) {
         let (from, peg) = (x.hand, tip(&x.peg));
         let to = self.target(from, action);
-        let alone = if engine == Engine::FreeWhenClear { self.free_peg(theta, &peg) } else { None };
-        let (peg, steps, capped, clear) = match alone {
+        let (peg, steps, capped, clear) = match self.free_peg(engine, theta, &peg) {
             Some(mut body) => {
                 let settled = self.ramp_and_hold(&mut body, peg, from, to);
                 self.alone_steps.fetch_add(u64::from(body.alone), Ordering::Relaxed);

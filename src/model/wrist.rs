@@ -40,13 +40,13 @@ pub struct Wrist {
 impl TipPose {
     /// The pose at (`x`, `y`) turned by `angle`.
     pub fn new(x: f64, y: f64, angle: f64) -> TipPose {
-        TipPose::with_sin_cos(x, y, angle, libm::sin(angle), libm::cos(angle))
+        TipPose { x, y, angle, sin: libm::sin(angle), cos: libm::cos(angle) }
     }
 
-    /// [`Self::new`] for a caller that has already computed `libm::sin(angle)` and
-    /// `libm::cos(angle)`.
-    pub(crate) fn with_sin_cos(x: f64, y: f64, angle: f64, sin: f64, cos: f64) -> TipPose {
-        TipPose { x, y, angle, sin, cos }
+    /// The pose at [`Self::along`]`(length)`, turned the same: its sine and cosine carry over.
+    pub fn moved_along(&self, length: f64) -> TipPose {
+        let p = self.along(length);
+        TipPose { x: p.x, y: p.y, ..*self }
     }
 
     /// The angle (0 = upright, ccw positive).
